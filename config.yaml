@@ -1,0 +1,171 @@
+# tdbn default configuration: the three experiments of the thesis (chapter 5).
+# Validated against workflow/schemas/config.schema.yaml at start-up.
+
+# Where the CMU files are found, as subjects/<SS>/<file> (the database's own layout).
+# The environment variable TDBN_CMU_ROOT overrides this; so does
+# `snakemake --config cmu_root=...`. Missing files are downloaded from cmu_url.
+cmu_root: data/cmu
+cmu_url: http://mocap.cs.cmu.edu
+
+# The one integer every random draw of a run derives from.
+seed: 0
+
+# Model frame rate; the AMC files are 120 fps, so every 3rd frame is kept.
+fps: 40
+
+# Shared by every experiment unless the experiment overrides a key.
+defaults:
+  rbm:
+    hidden_per_part: 30
+    learning_rate: 0.001
+    momentum: 0.9
+    weight_decay: 0.0002
+    batch_size: 10
+    epochs: 1000
+    cd_k: 1
+  crbm:
+    order: 3
+    hidden: 20
+    learning_rate: 0.001
+    momentum: 0.9
+    weight_decay: 0.0002
+    batch_size: 10
+    epochs: 100
+    cd_k: 1
+  generate:
+    mode: mean_field
+    gibbs_iterations: 10
+
+experiments:
+  walk:
+    clips:
+      - name: walk
+        asf: subjects/02/02.asf
+        amc: subjects/02/02_01.amc
+        start: 0
+        stop: null
+        sha256: 1503c481f4726e640c77888f0c841dd3be0694684bcd32296cf53685c6fc1492
+        asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
+    control:
+      scheme: none
+    scenarios:
+      walk_long:
+        seconds: 60
+      perturbed:
+        runs: 100
+        seconds: 2
+        initial_noise: 2.0
+      left_leg_shift:
+        seconds: 10
+        replay:
+          part: left_leg
+          from_frame: 100
+          delay_cycles: 0.5
+
+  walk_run:
+    clips:
+      - name: walk
+        asf: subjects/02/02.asf
+        amc: subjects/02/02_01.amc
+        start: 0
+        stop: null
+        sha256: 1503c481f4726e640c77888f0c841dd3be0694684bcd32296cf53685c6fc1492
+        asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
+      - name: run
+        asf: subjects/02/02.asf
+        amc: subjects/02/02_03.amc
+        start: 0
+        stop: null
+        sha256: 07df256876f0941ea464083162503790a05ffa021fd6d6d5b2c22ac98127762a
+        asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
+    control:
+      scheme: gait
+      units: 20
+      levels: {walk: 0.0, run: 1.0}
+    scenarios:
+      walk_to_run:
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 3}
+          - {hold: run, seconds: 7}
+      run_to_walk:
+        start: run
+        schedule:
+          - {hold: run, seconds: 3}
+          - {hold: walk, seconds: 7}
+      ramp_up:
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 2}
+          - {ramp: run, seconds: 5}
+          - {hold: run, seconds: 3}
+      ramp_down:
+        start: run
+        schedule:
+          - {hold: run, seconds: 2}
+          - {ramp: walk, seconds: 5}
+          - {hold: walk, seconds: 3}
+      transitions_stochastic:
+        runs: 4
+        mode: stochastic
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 3}
+          - {hold: run, seconds: 7}
+      bifurcation_sweep:
+        seconds: 15
+        sweep:
+          levels: {start: 0.0, stop: 1.0, num: 21}
+          starts: [walk, run]
+
+  three_motions:
+    clips:
+      - name: walk
+        asf: subjects/02/02.asf
+        amc: subjects/02/02_01.amc
+        start: 0
+        stop: null
+        sha256: 1503c481f4726e640c77888f0c841dd3be0694684bcd32296cf53685c6fc1492
+        asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
+      # 02_06 repeats "bend over, scoop up, rise" about seven times. The first bend:
+      # the pelvis height (root TY) stands at 17.74 (median of frames 0-39), drops
+      # more than 0.25 below it at frame 68, bottoms out at 11.17 at frame 145 and is
+      # back within 0.25 at frame 239. We keep 60-246, a few frames of standing either side.
+      # `python -m tdbn bend-window subjects/02/02_06.amc` recomputes these numbers.
+      - name: bend
+        asf: subjects/02/02.asf
+        amc: subjects/02/02_06.amc
+        start: 60
+        stop: 246
+        sha256: 410294c104bf6c4cbcc7f5757e8a24d012beca0090ab96779b7b1611d5a3fdc1
+        asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
+      - name: run
+        asf: subjects/02/02.asf
+        amc: subjects/02/02_03.amc
+        start: 0
+        stop: null
+        sha256: 07df256876f0941ea464083162503790a05ffa021fd6d6d5b2c22ac98127762a
+        asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
+    control:
+      scheme: one_hot
+      units: 21
+      motions: [walk, bend, run]
+    scenarios:
+      bend_complete:
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 3}
+          - {hold: bend, seconds: 2.5}
+          - {hold: run, seconds: 4}
+      bend_interrupted_mid:
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 3}
+          - {hold: bend, seconds: 0.9}
+          - {hold: run, seconds: 4}
+      bend_interrupted_early:
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 3}
+          - {hold: bend, seconds: 0.4}
+          - {hold: run, seconds: 4}

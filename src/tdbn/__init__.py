@@ -1,0 +1,8 @@
+"""tdbn: Temporal Deep Belief Nets for controllable human-motion generation.
+
+A block-sparse Gaussian RBM (joint angles to binary hidden units, one block per
+body part) under a Conditional RBM over the last hidden states, whose small top
+layer holds control units. See ``../shared/DESIGN.md`` and the thesis it rebuilds.
+"""
+
+__version__ = "0.1.0"

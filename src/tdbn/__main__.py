@@ -1,0 +1,3 @@
+from tdbn.cli import main
+
+raise SystemExit(main())

@@ -79,8 +79,7 @@ experiments:
         sha256: 07df256876f0941ea464083162503790a05ffa021fd6d6d5b2c22ac98127762a
         asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
     control:
-      scheme: gait
-      units: 20
+      scheme: gait   # every unit of the 2nd hidden layer (crbm.hidden of them) holds g
       levels: {walk: 0.0, run: 1.0}
     scenarios:
       walk_to_run:
@@ -147,9 +146,10 @@ experiments:
         sha256: 07df256876f0941ea464083162503790a05ffa021fd6d6d5b2c22ac98127762a
         asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
     control:
-      scheme: one_hot
-      units: 21
+      scheme: one_hot   # crbm.hidden units in one equal block per motion
       motions: [walk, bend, run]
+    crbm:
+      hidden: 21
     scenarios:
       bend_complete:
         start: walk

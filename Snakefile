@@ -1,0 +1,24 @@
+# tdbn: the experiments of the thesis as one Snakemake DAG.
+# From CMU ASF/AMC through RBM training, hidden-state encoding, CRBM training and
+# generation to metrics, figures, animations and exports. All logic lives in
+# src/tdbn (`python -m tdbn <stage>`); the rules only wire files and settings.
+
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config.yaml"
+
+
+validate(config, "workflow/schemas/config.schema.yaml")
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/data.smk"
+
+
+rule all:
+    input:
+        expand("results/{experiment}/data.h5", experiment=EXPERIMENTS),
+    default_target: True

@@ -1,0 +1,255 @@
+"""HDF5 artefacts: one file per stage and experiment, whole or not at all.
+
+Every file carries the root attributes of the contract (``../shared/DESIGN.md``):
+
+=================  =====================================================
+``stage``          which stage wrote it (``data``, ``rbm``, ``hidden``, ...)
+``schema_version`` :data:`SCHEMA_VERSION`
+``config_sha256``  SHA-256 of the canonical JSON of the config section
+``package_version`` ``tdbn.__version__``
+``created_utc``    ISO 8601 time of writing (the one attribute that varies
+                   between two runs of the same config)
+``inputs``         JSON object: path of each input file -> its SHA-256
+=================  =====================================================
+
+plus stage-specific attributes. Arrays are float64 unless the contract says
+otherwise; strings are UTF-8. A write goes to a temporary file beside the
+target, is flushed to disk and then renamed over the target, so a stage that
+fails or is killed never leaves a partial artefact at the output path.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from tdbn import __version__
+from tdbn.config import config_sha256
+
+SCHEMA_VERSION = 1
+
+PROVENANCE_ATTRS = ("stage", "schema_version", "config_sha256", "package_version", "created_utc", "inputs")
+
+# The datasets of each stage: name -> (number of dimensions, dtype kind).
+# kind: "f" float64, "i" integer, "b" bool, "S" UTF-8 string.
+CONTRACT: dict[str, dict[str, tuple[int, str]]] = {
+    "data": {
+        "angles": (2, "f"),
+        "normalized": (2, "f"),
+        "mean": (1, "f"),
+        "std": (1, "f"),
+        "channels": (1, "S"),
+        "part": (1, "i"),
+        "clip_index": (1, "i"),
+        "clip_names": (1, "S"),
+        "control": (2, "f"),
+    },
+    "rbm": {
+        "weights": (2, "f"),
+        "mask": (2, "b"),
+        "visible_bias": (1, "f"),
+        "hidden_bias": (1, "f"),
+        "history/reconstruction_error": (1, "f"),
+    },
+    "hidden": {"hidden": (2, "f")},
+    "crbm": {
+        "autoregressive": (3, "f"),
+        "weights": (2, "f"),
+        "visible_bias": (1, "f"),
+        "hidden_bias": (1, "f"),
+        "history/reconstruction_error": (1, "f"),
+    },
+    "generated": {"hidden": (3, "f"), "angles": (3, "f"), "control": (3, "f")},
+}
+
+STAGE_ATTRS: dict[str, tuple[str, ...]] = {
+    "data": ("fps", "source_fps"),
+    "generated": ("scenario", "seed", "mode"),
+}
+
+
+class ArtifactError(ValueError):
+    """An HDF5 file that is missing, unreadable or off the contract."""
+
+
+def sha256_file(path: str | Path, chunk_size: int = 1 << 20) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        while chunk := handle.read(chunk_size):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+@dataclass
+class Artifact:
+    """An artefact read back: its datasets as arrays and its root attributes."""
+
+    path: Path
+    datasets: dict[str, np.ndarray]
+    attrs: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.datasets[name]
+
+    @property
+    def inputs(self) -> dict[str, str]:
+        return json.loads(self.attrs["inputs"])
+
+
+def _to_hdf5(value: Any) -> np.ndarray:
+    array = np.asarray(value)
+    if array.dtype.kind in "UO":
+        return np.array([str(v) for v in array.ravel()], dtype=h5py.string_dtype("utf-8")).reshape(array.shape)
+    if array.dtype.kind == "f":
+        return array.astype(np.float64, copy=False)
+    if array.dtype.kind in "iu":
+        return array.astype(np.int64, copy=False)
+    return array
+
+
+def write_artifact(
+    path: str | Path,
+    stage: str,
+    datasets: Mapping[str, Any],
+    *,
+    section: Mapping[str, Any],
+    inputs: Iterable[str | Path] = (),
+    attrs: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write an artefact atomically and return its path.
+
+    ``datasets`` maps names (``"history/reconstruction_error"`` makes a group) to
+    arrays; ``section`` is the config section the stage ran with; ``inputs`` are
+    the files it read, recorded with their SHA-256; ``attrs`` are extra root
+    attributes (dicts and lists are stored as JSON text).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    root_attrs: dict[str, Any] = {
+        "stage": stage,
+        "schema_version": SCHEMA_VERSION,
+        "config_sha256": config_sha256(dict(section)),
+        "package_version": __version__,
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "inputs": json.dumps({str(p): sha256_file(p) for p in inputs}, sort_keys=True),
+    }
+    for key, value in (attrs or {}).items():
+        root_attrs[key] = json.dumps(value, sort_keys=True) if isinstance(value, (dict, list)) else value
+    try:
+        # track_order keeps datasets in the order written, so `inspect` reads naturally.
+        with h5py.File(tmp, "w", track_order=True) as handle:
+            for key, value in root_attrs.items():
+                handle.attrs[key] = value
+            for name, value in datasets.items():
+                handle.create_dataset(name, data=_to_hdf5(value))
+            handle.flush()
+            os.fsync(handle.id.get_vfd_handle())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def _decode(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode("utf-8")
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def read_artifact(path: str | Path, stage: str | None = None) -> Artifact:
+    """Read every dataset and root attribute of an artefact.
+
+    With ``stage``, check that the file says it was written by that stage and has
+    the contract's datasets; raise :class:`ArtifactError` naming the file if not.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ArtifactError(f"{path}: no such artefact")
+    datasets: dict[str, np.ndarray] = {}
+    try:
+        with h5py.File(path, "r") as handle:
+            attrs = {key: _decode(value) for key, value in handle.attrs.items()}
+
+            def visit(name: str, obj: Any) -> None:
+                if isinstance(obj, h5py.Dataset):
+                    data = obj.asstr()[()] if obj.dtype.kind in "SO" else obj[()]
+                    datasets[name] = np.asarray(data, dtype=object if obj.dtype.kind in "SO" else None)
+
+            handle.visititems(visit)
+    except OSError as exc:
+        raise ArtifactError(f"{path}: not a readable HDF5 file ({exc})") from exc
+    for name, value in datasets.items():
+        if value.dtype == object:
+            datasets[name] = value.astype(str)
+    artifact = Artifact(path=path, datasets=datasets, attrs=attrs)
+    if stage is not None:
+        problems = contract_problems(artifact, stage)
+        if problems:
+            raise ArtifactError(f"{path}: " + "; ".join(problems))
+    return artifact
+
+
+def contract_problems(artifact: Artifact, stage: str) -> list[str]:
+    """Every way ``artifact`` departs from the contract of ``stage`` (empty: none)."""
+    problems = []
+    if artifact.attrs.get("stage") != stage:
+        problems.append(f"attribute stage is {artifact.attrs.get('stage')!r}, expected {stage!r}")
+    for key in PROVENANCE_ATTRS + STAGE_ATTRS.get(stage, ()):
+        if key not in artifact.attrs:
+            problems.append(f"missing root attribute {key!r}")
+    for name, (ndim, kind) in CONTRACT[stage].items():
+        if name not in artifact.datasets:
+            problems.append(f"missing dataset {name!r}")
+            continue
+        value = artifact.datasets[name]
+        if value.ndim != ndim:
+            problems.append(f"dataset {name!r} has {value.ndim} dimensions, expected {ndim}")
+        actual = "S" if value.dtype.kind in "UOS" else value.dtype.kind
+        if kind == "f" and value.dtype != np.float64 or kind != "f" and actual != kind:
+            problems.append(f"dataset {name!r} has dtype {value.dtype}, expected kind {kind!r}")
+    return problems
+
+
+def describe(path: str | Path) -> str:
+    """A readable listing of a file: provenance first, then groups and datasets."""
+    path = Path(path)
+    lines = [str(path)]
+    with h5py.File(path, "r") as handle:
+        attrs = {key: _decode(value) for key, value in handle.attrs.items()}
+        lines.append("provenance:")
+        for key in PROVENANCE_ATTRS:
+            if key in attrs:
+                value = attrs[key]
+                if key == "inputs":
+                    lines.append("  inputs:")
+                    lines.extend(f"    {p}  sha256={s}" for p, s in json.loads(value).items())
+                else:
+                    lines.append(f"  {key}: {value}")
+        other = {k: v for k, v in attrs.items() if k not in PROVENANCE_ATTRS}
+        if other:
+            lines.append("attributes:")
+            lines.extend(f"  {key}: {value}" for key, value in other.items())
+        lines.append("datasets:")
+
+        def visit(name: str, obj: Any) -> None:
+            if isinstance(obj, h5py.Group):
+                lines.append(f"  {name}/")
+            else:
+                dtype = "utf-8 string" if obj.dtype.kind in "SO" else str(obj.dtype)
+                lines.append(f"  {name}  shape={obj.shape}  dtype={dtype}")
+
+        handle.visititems(visit)
+    return "\n".join(lines)

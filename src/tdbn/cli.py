@@ -1,0 +1,101 @@
+"""``python -m tdbn <command>``: the one command-line entry.
+
+Inspection and conversion commands (``validate``, ``positions``, ``inspect``,
+``export``, ``play``, ``bench``) and one command per pipeline stage, which the
+Snakemake rules call with the experiment's config section as JSON
+(``--section``). Errors the user can act on (bad input files, bad config, a
+diverging training run) are printed as one ``error:`` line, exit status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from tdbn import __version__
+
+
+def _section(text: str) -> dict:
+    try:
+        section = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"--section is not JSON: {exc}") from exc
+    if not isinstance(section, dict):
+        raise argparse.ArgumentTypeError("--section must be a JSON object")
+    return section
+
+
+def _run_inspect(args: argparse.Namespace) -> int:
+    from tdbn.artifacts import describe
+
+    for path in args.files:
+        print(describe(path))
+    return 0
+
+
+def _run_fetch(args: argparse.Namespace) -> int:
+    from tdbn import cmu
+
+    if not args.sha256:
+        raise cmu.DataSourceError(f"{args.output}: no SHA-256 is pinned for this file in the config")
+    path = cmu.fetch(args.output, args.url, args.sha256)
+    print(f"{path}: present, sha256 {args.sha256}")
+    return 0
+
+
+def _run_stage(args: argparse.Namespace) -> int:
+    from tdbn import stages
+
+    return stages.run(args)
+
+
+def _add_stage(sub, name: str, help_text: str, *options: tuple[str, dict]) -> argparse.ArgumentParser:
+    parser = sub.add_parser(name, help=help_text)
+    parser.add_argument("--section", type=_section, required=True, help="the experiment's config section (JSON)")
+    parser.add_argument("--output", required=True, help="artefact to write")
+    for flag, kwargs in options:
+        parser.add_argument(flag, **kwargs)
+    parser.set_defaults(func=_run_stage, stage=name)
+    return parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tdbn", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"tdbn {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    from tdbn import commands_acclaim
+
+    commands_acclaim.add_validate(sub)
+    commands_acclaim.add_positions(sub)
+
+    inspect = sub.add_parser("inspect", help="print an HDF5 file's provenance, groups, datasets and attributes")
+    inspect.add_argument("files", nargs="+")
+    inspect.set_defaults(func=_run_inspect)
+
+    fetch = sub.add_parser("fetch", help="make sure a CMU file is present (download it if not) and check its SHA-256")
+    fetch.add_argument("--output", required=True, help="where the file belongs, <cmu_root>/subjects/<SS>/<file>")
+    fetch.add_argument("--url", required=True, help="where the CMU site serves it")
+    fetch.add_argument("--sha256", required=True, help="the SHA-256 pinned in the config")
+    fetch.set_defaults(func=_run_fetch)
+
+    _add_stage(sub, "preprocess", "CMU clips -> data.h5", ("--root", {"required": True, "help": "CMU root"}))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from tdbn.errors import USER_ERRORS
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except USER_ERRORS as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

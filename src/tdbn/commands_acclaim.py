@@ -1,0 +1,119 @@
+"""CLI handlers for the Acclaim commands: ``validate`` and ``positions``.
+
+``tdbn.cli`` registers them with ``add_validate(subparsers)`` and
+``add_positions(subparsers)``; each sets ``func`` so that ``args.func(args)`` runs it
+and returns the exit status.
+
+    python -m tdbn validate ASF [AMC ...] [--fps 120]
+    python -m tdbn positions ASF AMC -o OUT.h5
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from tdbn.acclaim import AcclaimError, read_amc, read_asf
+from tdbn.kinematics import forward_kinematics
+
+__all__ = ["add_validate", "run_validate", "add_positions", "run_positions"]
+
+
+def add_validate(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "validate",
+        help="check ASF/AMC files and print a summary, or the first error with its line",
+        description="Read an ASF skeleton and any AMC motions of it; print a summary per file, "
+        "or 'error: FILE:LINE: ...' on stderr. Exit status 1 if any file is malformed.",
+    )
+    p.add_argument("asf", help="ASF skeleton file")
+    p.add_argument("amc", nargs="*", help="AMC motion files of that skeleton")
+    p.add_argument("--fps", type=float, default=120.0, help="frame rate of the AMC files (default 120)")
+    p.set_defaults(func=run_validate)
+    return p
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    fps = float(getattr(args, "fps", 120.0) or 120.0)
+    try:
+        skeleton = read_asf(args.asf)
+    except AcclaimError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1  # without a skeleton the AMC files cannot be read
+    with_dof = sum(1 for b in skeleton.bones.values() if b.dof)
+    print(f"{args.asf}: ASF {skeleton.name or '-'}: {len(skeleton.bones)} bones ({with_dof} with dof), "
+          f"{skeleton.dof_count} dof incl. root's {len(skeleton.root_order)}")
+    status = 0
+    for amc in args.amc:
+        try:
+            motion = read_amc(amc, skeleton)
+        except AcclaimError as err:
+            print(f"error: {err}", file=sys.stderr)
+            status = 1
+            continue
+        print(f"{amc}: AMC: {motion.n_frames} frames ({int(motion.frame_numbers[0])}-"
+              f"{int(motion.frame_numbers[-1])}), {motion.n_frames / fps:.2f} s at {fps:g} fps, "
+              f"angles in {motion.angle_unit}")
+    return status
+
+
+def add_positions(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "positions",
+        help="world joint positions of an AMC motion by forward kinematics, to HDF5",
+        description="Write datasets 'positions' (T,J,3) in ASF length units and 'joints' (J,) "
+        "('root' then every ASF bone's end point) to OUT.h5.",
+    )
+    p.add_argument("asf", help="ASF skeleton file")
+    p.add_argument("amc", help="AMC motion file")
+    p.add_argument("-o", "--output", required=True, help="HDF5 file to write")
+    p.set_defaults(func=run_positions)
+    return p
+
+
+def run_positions(args: argparse.Namespace) -> int:
+    try:
+        skeleton = read_asf(args.asf)
+        motion = read_amc(args.amc, skeleton)
+    except AcclaimError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    names, positions_tj3 = forward_kinematics(skeleton, motion)
+    try:
+        write_positions_h5(args.output, names, positions_tj3, source_asf=str(args.asf), source_amc=str(args.amc))
+    except OSError as err:
+        print(f"error: cannot write {args.output}: {err}", file=sys.stderr)
+        return 1
+    print(f"{args.output}: positions {positions_tj3.shape[0]} x {positions_tj3.shape[1]} x 3")
+    return 0
+
+
+def write_positions_h5(path: str | os.PathLike, names: list[str], positions_tj3: np.ndarray,
+                       **attrs: str) -> Path:
+    """Write ``positions`` (T,J,3) float64 and ``joints`` (J,) UTF-8, atomically."""
+    import h5py  # only this command needs it
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as h5:
+            h5.attrs["stage"] = "positions"
+            for key, value in attrs.items():
+                h5.attrs[key] = value
+            h5.create_dataset("positions", data=np.asarray(positions_tj3, dtype=np.float64))
+            h5.create_dataset("joints", data=np.array(names, dtype=object), dtype=h5py.string_dtype("utf-8"))
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path

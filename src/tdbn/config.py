@@ -1,0 +1,84 @@
+"""The configuration: loading, schema validation and per-experiment sections.
+
+Snakemake validates ``config.yaml`` itself at start-up (``snakemake.utils.validate``);
+this module gives the library and the tests the same checks without Snakemake, and
+builds the *section* of one experiment that a stage is run with: the global keys
+(``seed``, ``fps``, ``cmu_url``) and the experiment's keys with the shared
+``defaults`` filled in. The SHA-256 of that section is each artefact's
+``config_sha256``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import yaml
+
+SCHEMA_PATH = Path(__file__).resolve().parents[2] / "workflow" / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ValueError):
+    """A configuration that does not match the schema; the message names the key."""
+
+
+def validate_config(config: dict[str, Any], schema_path: Path = SCHEMA_PATH) -> None:
+    """Raise :class:`ConfigError` naming the offending key if ``config`` breaks the schema."""
+    schema = yaml.safe_load(Path(schema_path).read_text(encoding="utf-8"))
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
+    if errors:
+        error = errors[0]
+        key = ".".join(str(p) for p in error.absolute_path) or "<top level>"
+        raise ConfigError(f"config key {key}: {error.message}")
+
+
+def load_config(path: str | Path) -> dict[str, Any]:
+    """Read and validate a YAML config file."""
+    path = Path(path)
+    try:
+        config = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
+    if not isinstance(config, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    validate_config(config)
+    return config
+
+
+def experiment_section(config: dict[str, Any], experiment: str) -> dict[str, Any]:
+    """The self-contained settings one experiment's stages run with.
+
+    ``defaults.<part>`` are overlaid by ``experiments.<name>.<part>`` for the model and
+    generation parts; an experiment's own ``seed`` replaces the global one.
+    """
+    if experiment not in config["experiments"]:
+        known = ", ".join(sorted(config["experiments"]))
+        raise ConfigError(f"config key experiments.{experiment}: no such experiment (known: {known})")
+    spec = copy.deepcopy(config["experiments"][experiment])
+    defaults = config.get("defaults", {})
+    section: dict[str, Any] = {
+        "experiment": experiment,
+        "seed": spec.pop("seed", config["seed"]),
+        "fps": config["fps"],
+        "clips": spec.pop("clips"),
+        "control": spec.pop("control"),
+        "scenarios": spec.pop("scenarios", {}),
+    }
+    for part in ("rbm", "crbm", "generate"):
+        section[part] = {**defaults.get(part, {}), **spec.pop(part, {})}
+    section.update(spec)
+    return section
+
+
+def canonical_json(value: Any) -> str:
+    """JSON with sorted keys and no spaces: the same settings always give the same text."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"))
+
+
+def config_sha256(section: dict[str, Any]) -> str:
+    return hashlib.sha256(canonical_json(section).encode("utf-8")).hexdigest()

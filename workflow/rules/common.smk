@@ -1,0 +1,41 @@
+# Settings shared by the rules: the experiments, the CMU root, each experiment's section.
+
+import json
+import os
+
+from tdbn.cmu import file_url, pinned_checksums, resolve_root
+from tdbn.config import canonical_json, experiment_section
+
+EXPERIMENTS = list(config["experiments"])
+
+# `--config cmu_root=...` beats TDBN_CMU_ROOT, which beats config.yaml.
+CMU_ROOT = str(
+    resolve_root(config["cmu_root"], workflow.config_settings.overwrite_config.get("cmu_root"))
+)
+CMU_URL = config.get("cmu_url", "http://mocap.cs.cmu.edu")
+
+SECTIONS = {name: experiment_section(config, name) for name in EXPERIMENTS}
+
+# Every CMU file any experiment reads, with its pinned SHA-256.
+CHECKSUMS = {}
+for _section in SECTIONS.values():
+    CHECKSUMS.update(pinned_checksums(_section["clips"]))
+
+
+def section_json(wildcards):
+    """The experiment's settings, as one JSON argument of the stage command."""
+    return canonical_json(SECTIONS[wildcards.experiment])
+
+
+def cmu_file(relative):
+    return os.path.join(CMU_ROOT, relative)
+
+
+def clip_files(wildcards):
+    files = []
+    for clip in SECTIONS[wildcards.experiment]["clips"]:
+        for relative in (clip["asf"], clip["amc"]):
+            if cmu_file(relative) not in files:
+                files.append(cmu_file(relative))
+    # ancient(): a copy of the database is never newer-than-results, whatever its mtime.
+    return [ancient(f) for f in files]

@@ -1,0 +1,44 @@
+# Stage 1: the CMU files (fetched when missing) and the training data of each experiment.
+
+
+rule fetch_cmu:
+    output:
+        f"{CMU_ROOT}/subjects/{{subject}}/{{filename}}",
+    wildcard_constraints:
+        subject=r"\d+",
+        filename=r"[^/]+\.(asf|amc)",
+    params:
+        sha256=lambda wc: CHECKSUMS.get(f"subjects/{wc.subject}/{wc.filename}", ""),
+        url=lambda wc: file_url(f"subjects/{wc.subject}/{wc.filename}", CMU_URL),
+    log:
+        "results/logs/fetch_cmu/{subject}_{filename}.log",
+    benchmark:
+        "results/benchmarks/fetch_cmu/{subject}_{filename}.tsv"
+    conda:
+        "../envs/tdbn.yaml"
+    shell:
+        "python -m tdbn fetch --output {output:q} --url {params.url:q} "
+        "--sha256 {params.sha256:q} > {log:q} 2>&1"
+
+
+rule preprocess:
+    input:
+        clip_files,
+    output:
+        report(
+            "results/{experiment}/data.h5",
+            caption="../report/data.rst",
+            category="Artefacts",
+        ),
+    params:
+        section=section_json,
+        root=CMU_ROOT,
+    log:
+        "results/logs/{experiment}/preprocess.log",
+    benchmark:
+        "results/benchmarks/{experiment}/preprocess.tsv"
+    conda:
+        "../envs/tdbn.yaml"
+    shell:
+        "python -m tdbn preprocess --section {params.section:q} --root {params.root:q} "
+        "--output {output:q} > {log:q} 2>&1"

@@ -16,9 +16,15 @@ validate(config, "workflow/schemas/config.schema.yaml")
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/data.smk"
+include: "workflow/rules/train.smk"
+include: "workflow/rules/generate.smk"
 
 
 rule all:
     input:
-        expand("results/{experiment}/data.h5", experiment=EXPERIMENTS),
+        [
+            f"results/{experiment}/generated/{scenario}.h5"
+            for experiment in EXPERIMENTS
+            for scenario in SECTIONS[experiment]["scenarios"]
+        ],
     default_target: True

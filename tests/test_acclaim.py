@@ -189,7 +189,7 @@ def test_asf_unreachable_bone(subject2_asf, tmp_path):
     with pytest.raises(AcclaimError) as excinfo:
         read_asf(path)
     err = assert_error(excinfo, path, None)
-    assert "ltoes" in err.found
+    assert err.found == "ltoes without a parent"
 
 
 def test_asf_cycle(subject2_asf, tmp_path):
@@ -203,7 +203,7 @@ def test_asf_cycle(subject2_asf, tmp_path):
     with pytest.raises(AcclaimError) as excinfo:
         read_asf(path)
     err = assert_error(excinfo, path, None)
-    assert "cycle" in err.found
+    assert "lfemur" in err.found and "cycle" in err.found
 
 
 def test_asf_two_parents(subject2_asf, tmp_path):
@@ -560,3 +560,27 @@ def test_positions_command_bad_input(subject2_asf, walk_amc, tmp_path):
 def test_module_exports():
     for name in acclaim.__all__:
         assert hasattr(acclaim, name)
+
+
+def test_amc_dofless_bone_line_allowed(walk_amc, skeleton, walk, tmp_path):
+    # A bone without dof may be listed with no values (some exporters do); it changes nothing.
+    lines = lines_of(walk_amc)
+    lines.insert(4, b"lhipjoint\r\n")
+    other = read_amc(write_lines(tmp_path / "hip.amc", lines), skeleton)
+    np.testing.assert_array_equal(other.angles(), walk.angles())
+    lines[4] = b"lhipjoint 1.0\r\n"
+    with pytest.raises(AcclaimError) as excinfo:
+        read_amc(write_lines(tmp_path / "hip1.amc", lines), skeleton)
+    assert_error(excinfo, tmp_path / "hip1.amc", 5)
+
+
+def test_asf_root_defaults_and_order_required(subject2_asf, tmp_path):
+    lines = lines_of(subject2_asf)
+    keep = [ln for ln in lines if not ln.strip().startswith((b"position", b"orientation", b"axis XYZ"))]
+    s = read_asf(write_lines(tmp_path / "defaults.asf", keep))
+    assert s.root_axis == "XYZ" and not s.root_position.any() and not s.root_orientation.any()
+    number = asf_line(subject2_asf, "order TX")
+    path = replace_line(subject2_asf, tmp_path / "noorder.asf", number, None)
+    with pytest.raises(AcclaimError) as excinfo:
+        read_asf(path)
+    assert_error(excinfo, path, asf_line(subject2_asf, ":root"))

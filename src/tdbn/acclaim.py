@@ -225,7 +225,7 @@ def _lines(path: str, data: bytes) -> Iterator[tuple[int, str]]:
         if not raw:
             continue
         if not raw.isascii():
-            raise AcclaimError(path, number, "ASCII text", _show(raw.decode("latin-1")))
+            raise AcclaimError(path, number, "ASCII text", _show(raw.decode("ascii", "backslashreplace")))
         yield number, raw.decode("ascii")
 
 
@@ -388,9 +388,12 @@ def _read_asf(path: str, data: bytes) -> Skeleton:
             raise AcclaimError(path, None, f"a {keyword} section", "none")
     if hierarchy_state != "closed":
         raise AcclaimError(path, None, "'begin' ... 'end' in :hierarchy", "end of file")
-    for key, what in (("order", "order"), ("axis", "axis"), ("position", "position"), ("orientation", "orientation")):
-        if key not in root:
-            raise AcclaimError(path, seen[":root"], f"a root '{what}' line", "none")
+    if "order" not in root:
+        raise AcclaimError(path, seen[":root"], "a root 'order' line", "none")
+    # The rest have the specification's defaults (some exporters leave them out).
+    root.setdefault("axis", "XYZ")
+    root.setdefault("position", np.zeros(3))
+    root.setdefault("orientation", np.zeros(3))
 
     children, parent = _hierarchy(path, hierarchy, bones, seen[":hierarchy"])
     return Skeleton(
@@ -526,7 +529,8 @@ def _bone_line(path: str, number: int, tokens: list[str], block: dict, in_limits
 def _finish_bone(path: str, number: int, block: dict, units: dict) -> Bone:
     for key in ("id", "name", "direction", "length", "axis"):
         if key not in block:
-            raise AcclaimError(path, number, f"a '{key}' line in the bone begun at line {block['line']}", "end")
+            article = "an" if key[0] in "aeiou" else "a"
+            raise AcclaimError(path, number, f"{article} '{key}' line in the bone begun at line {block['line']}", "end")
     dof = block.get("dof", ())
     if "limits" in block:
         if "dof" not in block:
@@ -584,10 +588,13 @@ def _hierarchy(path: str, lines: list[tuple[int, list[str]]], bones: Mapping[str
                 stack.append(kid)
     missing = [b for b in bones if b not in reached]
     if missing:
-        cyclic = [b for b in missing if b in parent]
-        why = "on a parent cycle" if cyclic else "not in the hierarchy"
+        # Name the top of each unreachable subtree: bones without a parent, or, when every
+        # unreachable bone has one, the bones on the cycle.
+        orphans = [b for b in missing if b not in parent]
+        shown = orphans or missing
+        why = "without a parent" if orphans else "on a parent cycle"
         raise AcclaimError(path, None, "every bone reachable from root in :hierarchy",
-                           f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''} {why}")
+                           f"{', '.join(shown[:5])}{' ...' if len(shown) > 5 else ''} {why}")
     for bone in bones:
         children.setdefault(bone, [])
     return children, parent
@@ -626,7 +633,6 @@ def read_amc(path: str | os.PathLike, skeleton: Skeleton) -> Motion:
 def _read_amc(path: str, data: bytes, skeleton: Skeleton) -> Motion:
     n_dof = {name: skeleton.n_dof(name) for name in [ROOT, *skeleton.bones]}
     required = skeleton.moving_bones()
-    n_required = len(required)
     rows: dict[str, list[list[float]]] = {name: [] for name in n_dof}
     frame_numbers: list[int] = []
     frame_line = 0
@@ -636,8 +642,8 @@ def _read_amc(path: str, data: bytes, skeleton: Skeleton) -> Motion:
     isfinite = math.isfinite
 
     def close_frame(at_line: int, found: str) -> None:
-        if len(in_frame) != n_required or any(b not in in_frame for b in required):
-            missing = [b for b in required if b not in in_frame]
+        missing = [b for b in required if b not in in_frame]
+        if missing:
             raise AcclaimError(path, at_line,
                                f"bone {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''} "
                                f"in frame {frame_numbers[-1]} (begun at line {frame_line})", found)

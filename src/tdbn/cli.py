@@ -82,6 +82,15 @@ def build_parser() -> argparse.ArgumentParser:
     fetch.set_defaults(func=_run_fetch)
 
     _add_stage(sub, "preprocess", "CMU clips -> data.h5", ("--root", {"required": True, "help": "CMU root"}))
+    data = ("--data", {"required": True, "help": "data.h5"})
+    rbm = ("--rbm", {"required": True, "help": "rbm.h5"})
+    hidden = ("--hidden", {"required": True, "help": "hidden.h5"})
+    crbm = ("--crbm", {"required": True, "help": "crbm.h5"})
+    _add_stage(sub, "train-rbm", "data.h5 -> rbm.h5", data)
+    _add_stage(sub, "encode", "data.h5 + rbm.h5 -> hidden.h5", data, rbm)
+    _add_stage(sub, "train-crbm", "data.h5 + hidden.h5 -> crbm.h5", data, hidden)
+    _add_stage(sub, "generate", "the model -> generated/<scenario>.h5", data, rbm, hidden, crbm,
+               ("--scenario", {"required": True, "help": "scenario name in the section"}))
     return parser
 
 

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.special import expit
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
+from threadpoolctl import threadpool_limits
 
 __all__ = ["GaussianBernoulliRBM", "TrainingDivergedError", "block_mask"]
 
@@ -88,7 +89,6 @@ class _Workspace:
         self.grad_mask = grad_mask
         self.decay_mask = np.zeros((nv + 1, nh + 1))
         self.decay_mask[:nv, :nh] = 1.0
-        self._mask_over = {}
         self.h0 = np.ones((batch_size, nh + 1))  # [p(h | v0), 1]
         self.hs = np.ones((batch_size, nh + 1))  # [binary sample, 1]
         self.v1 = np.ones((batch_size, nv + 1))  # [reconstruction b + W h, 1]
@@ -97,12 +97,24 @@ class _Workspace:
         self.grad = np.empty((nv + 1, nh + 1))
         self.neg = np.empty((nv + 1, nh + 1))
 
-    def mask_over(self, nb: int) -> np.ndarray:
-        """Gradient mask divided by ``nb`` (folds the minibatch mean into the masking)."""
-        cached = self._mask_over.get(nb)
-        if cached is None:
-            cached = self._mask_over[nb] = self.grad_mask / float(nb)
-        return cached
+    def views(self, v0a, uniforms, scale):
+        """Per-minibatch views ``(v0a, uniforms, h0, hs, v1, h1, diff, grad_scale)``.
+
+        ``grad_scale`` is the gradient mask times ``scale / nb`` (the minibatch mean, and
+        the learning rate when ``fit`` folds it in). Built once per minibatch slot, so the
+        epoch loop does no slicing.
+        """
+        nb = v0a.shape[0]
+        return (
+            v0a,
+            uniforms,
+            self.h0[:nb],
+            self.hs[:nb],
+            self.v1[:nb],
+            self.h1[:nb],
+            self.diff[:nb],
+            self.grad_mask * (scale / nb),
+        )
 
 
 class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
@@ -269,25 +281,27 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
                 )
         return X, mask
 
-    def _cd_gradient(self, Wa, v0a, uniforms, ws: _Workspace) -> float:
+    @staticmethod
+    def _cd_gradient(Wa, views, ws: _Workspace) -> float:
         """CD-k gradient of one minibatch into ``ws.grad``; returns ``sum (v0 - vk)^2``.
 
-        ``Wa`` is the augmented parameter matrix and ``v0a`` (B, n_visible + 1) the
-        minibatch with a trailing column of ones (see :class:`_Workspace`);
-        ``uniforms`` (cd_k, B, n_hidden + 1) binarise the hidden samples (their last
-        column must be 0 so that the ones column survives). On return ``ws.grad`` is the
-        masked minibatch-mean gradient ``[[gW, gb], [gc, 0]]`` without weight decay,
-        ``ws.v1`` the final reconstruction and ``ws.h0`` / ``ws.h1`` the positive /
-        negative hidden probabilities.
+        ``Wa`` is the augmented parameter matrix, ``views`` come from
+        :meth:`_Workspace.views`: the minibatch ``v0a`` (B, n_visible + 1) with a
+        trailing column of ones, the uniforms (cd_k, B, n_hidden + 1) that binarise the
+        hidden samples (last column 0, so the ones column survives), the buffers, and
+        the gradient scale. On return ``ws.grad`` is ``grad_scale * (v0a^T h0a -
+        vka^T hka)``, i.e. ``scale`` times the masked minibatch-mean gradient
+        ``[[gW, gb], [gc, 0]]`` without weight decay; ``v1`` holds the final
+        reconstruction and ``h0`` / ``h1`` the positive / negative hidden probabilities.
         """
-        nb, nv, nh = v0a.shape[0], ws.nv, ws.nh
-        h0, hs, v1, h1 = ws.h0[:nb], ws.hs[:nb], ws.v1[:nb], ws.h1[:nb]
+        v0a, uniforms, h0, hs, v1, h1, diff, grad_scale = views
+        nv, nh = ws.nv, ws.nh
         np.dot(v0a, Wa, out=h0)
         _sigmoid_(h0)
         h0[:, nh] = 1.0
         hp = h0
-        for step in range(uniforms.shape[0]):
-            np.less(uniforms[step], hp, out=hs)  # bool -> float64 sample; last column 1
+        for step_uniforms in uniforms:
+            np.less(step_uniforms, hp, out=hs)  # bool -> float64 sample; last column 1
             np.dot(hs, Wa.T, out=v1)  # [b + W h, junk]
             v1[:, nv] = 1.0
             np.dot(v1, Wa, out=h1)
@@ -298,8 +312,7 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
         np.dot(v0a.T, h0, out=grad)
         np.dot(v1.T, h1, out=neg)
         grad -= neg
-        grad *= ws.mask_over(nb)
-        diff = ws.diff[:nb]
+        grad *= grad_scale
         np.subtract(v0a, v1, out=diff)  # last column 0
         flat = diff.reshape(-1)
         return float(np.dot(flat, flat))
@@ -338,29 +351,30 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
         Xa[:, :n_visible] = X
         shuffled = np.empty_like(Xa)
         uniforms = np.zeros((self.cd_k, n_frames, n_hidden + 1))
-        starts = range(0, n_frames, batch)
+        batches = [
+            ws.views(shuffled[start : start + batch], uniforms[:, start : start + batch], lr)
+            for start in range(0, n_frames, batch)
+        ]
         errors = np.zeros(self.n_epochs)
         scale = 1.0 / (n_frames * n_visible)
+        cd_gradient = self._cd_gradient
         progress = None
         if self.verbose:
             from tqdm.auto import tqdm
 
             progress = tqdm(total=self.n_epochs, desc="RBM", file=sys.stderr, unit="epoch")
         try:
-            with np.errstate(over="ignore", invalid="ignore"):
+            # Minibatch products are tiny: BLAS threads cost more than they give.
+            with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
                 for epoch in range(self.n_epochs):
                     order = rng.permutation(n_frames)
                     uniforms[:, :, :n_hidden] = rng.random((self.cd_k, n_frames, n_hidden))
                     np.take(Xa, order, axis=0, out=shuffled)
                     sq_err = 0.0
-                    for start in starts:
-                        stop = start + batch
-                        sq_err += self._cd_gradient(
-                            Wa, shuffled[start:stop], uniforms[:, start:stop], ws
-                        )
+                    for views in batches:
+                        sq_err += cd_gradient(Wa, views, ws)  # ws.grad = lr * gradient
                         # Momentum update of all parameters; decay on the weights only.
                         velocity *= mom
-                        ws.grad *= lr
                         velocity += ws.grad
                         np.multiply(Wa, decay, out=decay_term)
                         velocity -= decay_term

@@ -12,8 +12,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tdbn import artifacts
-from tdbn.dataset import build_dataset
+import numpy as np
+
+from tdbn import analysis, artifacts
+from tdbn.crbm import ConditionalRBM
+from tdbn.dataset import PARTS, build_dataset
+from tdbn.generator import Generator
+from tdbn.rbm import GaussianBernoulliRBM, block_mask
+from tdbn.scenarios import compile_scenario, initial_past, scenario_seed
 
 
 def log(message: str) -> None:
@@ -31,10 +37,157 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path) ->
     )
 
 
+def stage_seed(section: dict[str, Any], stage: str) -> int:
+    """The seed of one stage's random draws, derived from the experiment's one seed."""
+    return int(scenario_seed(section["seed"], stage).generate_state(1)[0])
+
+
+def _training_params(spec: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "learning_rate": spec["learning_rate"],
+        "momentum": spec["momentum"],
+        "weight_decay": spec["weight_decay"],
+        "batch_size": spec["batch_size"],
+        "n_epochs": spec["epochs"],
+        "cd_k": spec["cd_k"],
+    }
+
+
+def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path) -> Path:
+    """``data.h5`` -> ``rbm.h5``: the block-sparse Gaussian RBM, trained by CD on single frames."""
+    data = artifacts.read_artifact(data_path, "data")
+    spec = section["rbm"]
+    mask = block_mask(data["part"], spec["hidden_per_part"], n_parts=len(PARTS))
+    model = GaussianBernoulliRBM(
+        n_hidden=mask.shape[1], mask=mask, random_state=stage_seed(section, "rbm"), verbose=True,
+        **_training_params(spec),
+    )
+    model.fit(data["normalized"])
+    log(f"{section['experiment']}: RBM {mask.shape[0]}x{mask.shape[1]}, {int(mask.sum())} edges, "
+        f"final reconstruction error {model.reconstruction_error_[-1]:.4f}")
+    return artifacts.write_artifact(
+        output, "rbm",
+        {
+            "weights": model.weights_, "mask": model.mask_, "visible_bias": model.visible_bias_,
+            "hidden_bias": model.hidden_bias_, "history/reconstruction_error": model.reconstruction_error_,
+        },
+        section=section, inputs=[data_path],
+    )
+
+
+def load_rbm(path: str | Path) -> GaussianBernoulliRBM:
+    a = artifacts.read_artifact(path, "rbm")
+    return GaussianBernoulliRBM.from_arrays(a["weights"], a["visible_bias"], a["hidden_bias"], a["mask"])
+
+
+def load_crbm(path: str | Path) -> ConditionalRBM:
+    a = artifacts.read_artifact(path, "crbm")
+    return ConditionalRBM.from_arrays(a["autoregressive"], a["weights"], a["visible_bias"], a["hidden_bias"])
+
+
+def encode(section: dict[str, Any], data_path: str | Path, rbm_path: str | Path, output: str | Path) -> Path:
+    """``data.h5`` + ``rbm.h5`` -> ``hidden.h5``: p(h = 1 | v) of every training frame."""
+    data = artifacts.read_artifact(data_path, "data")
+    hidden = load_rbm(rbm_path).transform(data["normalized"])
+    log(f"{section['experiment']}: encoded {hidden.shape[0]} frames into {hidden.shape[1]} hidden units")
+    return artifacts.write_artifact(output, "hidden", {"hidden": hidden}, section=section,
+                                    inputs=[data_path, rbm_path])
+
+
+def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str | Path,
+               output: str | Path) -> Path:
+    """``hidden.h5`` (+ clips and control of ``data.h5``) -> ``crbm.h5``."""
+    data = artifacts.read_artifact(data_path, "data")
+    hidden = artifacts.read_artifact(hidden_path, "hidden")["hidden"]
+    spec = section["crbm"]
+    control = data["control"] if data["control"].shape[1] else None
+    model = ConditionalRBM(
+        n_hidden=spec["hidden"], order=spec["order"], random_state=stage_seed(section, "crbm"), verbose=True,
+        **_training_params(spec),
+    )
+    model.fit(hidden, data["clip_index"], control)
+    log(f"{section['experiment']}: CRBM order {spec['order']}, {spec['hidden']} top units "
+        f"({'clamped control' if control is not None else 'free'}), final reconstruction error "
+        f"{model.reconstruction_error_[-1]:.5f}")
+    return artifacts.write_artifact(
+        output, "crbm",
+        {
+            "autoregressive": model.autoregressive_, "weights": model.weights_,
+            "visible_bias": model.visible_bias_, "hidden_bias": model.hidden_bias_,
+            "history/reconstruction_error": model.reconstruction_error_,
+        },
+        section=section, inputs=[data_path, hidden_path],
+    )
+
+
+def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_path: str | Path,
+             hidden_path: str | Path, crbm_path: str | Path, output: str | Path) -> Path:
+    """The trained model -> ``generated/<scenario>.h5``: every run of one scenario."""
+    data = artifacts.read_artifact(data_path, "data")
+    hidden = artifacts.read_artifact(hidden_path, "hidden")["hidden"]
+    rbm, crbm = load_rbm(rbm_path), load_crbm(crbm_path)
+    compiled = compile_scenario(scenario, section["scenarios"][scenario], section)
+    seeds = scenario_seed(section["seed"], scenario).spawn(2)
+    rng_start, rng_run = (np.random.default_rng(s) for s in seeds)
+    clip_names = list(data["clip_names"])
+    past = initial_past(hidden, data["clip_index"], clip_names, compiled, crbm.order, rng_start)
+    control = None if compiled.control.shape[2] == 0 else np.swapaxes(compiled.control, 0, 1)
+
+    def engine() -> Generator:
+        return Generator(rbm, crbm, past, mode=compiled.mode,
+                         gibbs_iterations=section["generate"]["gibbs_iterations"], random_state=rng_run)
+
+    extra: dict[str, Any] = {}
+    attrs: dict[str, Any] = {}
+    clamp_schedule = None
+    if "replay" in compiled.spec:
+        # An unperturbed reference run, then the same run with one part replayed from it late.
+        replay = compiled.spec["replay"]
+        reference_hidden, reference_normalized = engine().run(compiled.n_frames, control)
+        period_s = analysis.estimate_period(reference_normalized[0], section["fps"])
+        delay = int(round(replay["delay_cycles"] * period_s * section["fps"]))
+        part_mask = np.repeat(np.arange(len(PARTS)) == PARTS.index(replay["part"]),
+                              section["rbm"]["hidden_per_part"])
+
+        def clamp_schedule(frame: int):
+            if frame < replay["from_frame"] or frame - delay < 0:
+                return None
+            return part_mask, reference_hidden[:, frame - delay]
+
+        extra["reference/hidden"] = reference_hidden
+        extra["reference/angles"] = reference_normalized * data["std"] + data["mean"]
+        attrs.update(replay_delay_frames=delay, reference_period_s=period_s)
+    generated_hidden, normalized = engine().run(compiled.n_frames, control, clamp_schedule=clamp_schedule)
+    log(f"{section['experiment']}/{scenario}: {compiled.runs} run(s) of {compiled.n_frames} frames, {compiled.mode}")
+    return artifacts.write_artifact(
+        output, "generated",
+        {
+            "hidden": generated_hidden,
+            "angles": normalized * data["std"] + data["mean"],
+            "control": compiled.control,
+            "level": compiled.level,
+            "motion": compiled.motion,
+            "start_clip": np.array(compiled.start_clips),
+            **extra,
+        },
+        section=section, inputs=[data_path, rbm_path, hidden_path, crbm_path],
+        attrs={"scenario": {"name": scenario, **compiled.spec}, "seed": section["seed"], "mode": compiled.mode,
+               **attrs},
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Dispatch ``python -m tdbn <stage>``."""
     if args.stage == "preprocess":
         preprocess(args.section, args.root, args.output)
+    elif args.stage == "train-rbm":
+        train_rbm(args.section, args.data, args.output)
+    elif args.stage == "encode":
+        encode(args.section, args.data, args.rbm, args.output)
+    elif args.stage == "train-crbm":
+        train_crbm(args.section, args.data, args.hidden, args.output)
+    elif args.stage == "generate":
+        generate(args.section, args.scenario, args.data, args.rbm, args.hidden, args.crbm, args.output)
     else:  # pragma: no cover - argparse only offers known stages
         raise ValueError(f"unknown stage {args.stage}")
     return 0

@@ -1,0 +1,181 @@
+"""Generation scenarios: what the config's ``scenarios`` say, as arrays the generator runs.
+
+A scenario names how many runs advance together (``runs``), for how long
+(``seconds``), in which mode, from which training clip's first hidden states
+(``start``), and what the control does over time:
+
+``schedule``
+    segments in order; ``{hold: motion, seconds}`` clamps that motion's control,
+    ``{ramp: motion, seconds}`` moves the control linearly from where the previous
+    segment left it to that motion's, ``{level: g, seconds}`` holds an explicit gait
+    parameter. Without a schedule the start clip's own control is held (none at all
+    for an experiment without control).
+``sweep``
+    the gait parameter held at each of ``levels`` (a linear grid), once from each
+    clip in ``starts``: runs = levels x starts, in that order.
+``initial_noise``
+    Gaussian noise of this standard deviation on the initial past hidden states
+    (clipped to the units' range [0, 1]).
+``replay``
+    from ``from_frame`` on, the hidden units of ``part`` are forced to those of an
+    unperturbed reference run ``delay_cycles`` of a gait cycle late.
+
+Everything random here comes from the generator passed in.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tdbn.dataset import PARTS, control_vector
+
+
+class ScenarioError(ValueError):
+    """A scenario the experiment cannot run (unknown motion, a run too short, ...)."""
+
+
+@dataclass
+class Scenario:
+    """A compiled scenario: the per-run, per-frame control and the start of each run."""
+
+    name: str
+    spec: dict[str, Any]
+    n_frames: int
+    mode: str
+    control: np.ndarray  # (R, T, K): control clamped at each frame of each run
+    level: np.ndarray  # (R, T): the gait parameter g (NaN where the scheme has none)
+    motion: np.ndarray  # (R, T) str: the motion the control asks for ("" if none)
+    start_clips: list[str]  # (R,) the clip each run starts from
+    start_frame: int
+
+    @property
+    def runs(self) -> int:
+        return self.control.shape[0]
+
+
+def scenario_seed(seed: int, name: str) -> np.random.SeedSequence:
+    """A seed sequence for one scenario, stable across runs and Python versions."""
+    digest = int.from_bytes(hashlib.sha256(name.encode("utf-8")).digest()[:8], "little")
+    return np.random.SeedSequence([seed, digest])
+
+
+def _level(control: Mapping[str, Any], motion: str) -> float:
+    if control["scheme"] == "gait":
+        return float(control["levels"][motion])
+    return float("nan")
+
+
+def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, fps: float, start: str):
+    """(T, K) control, (T,) level and (T,) motion of a schedule of segments."""
+    vectors, levels, motions = [], [], []
+    current = control_vector(control, units, None if control["scheme"] == "none" else start)
+    current_level = _level(control, start) if control["scheme"] != "none" else float("nan")
+    for number, segment in enumerate(spec["schedule"]):
+        frames = int(round(segment["seconds"] * fps))
+        kinds = [k for k in ("hold", "ramp", "level") if k in segment]
+        if len(kinds) != 1:
+            raise ScenarioError(f"schedule segment {number}: give exactly one of hold, ramp, level")
+        kind = kinds[0]
+        if control["scheme"] == "none":
+            raise ScenarioError(f"schedule segment {number}: the experiment has no control to schedule")
+        try:
+            if kind == "level":
+                target, target_level, name = control_vector(control, units, level=segment["level"]), segment["level"], ""
+            else:
+                name = segment[kind]
+                target, target_level = control_vector(control, units, name), _level(control, name)
+        except ValueError as exc:
+            raise ScenarioError(f"schedule segment {number}: {exc}") from exc
+        if kind == "ramp":
+            # the first frame of the ramp is one step away from the previous value
+            weight = (np.arange(1, frames + 1) / frames)[:, None]
+            vectors.append((1 - weight) * current + weight * target)
+            levels.append((1 - weight[:, 0]) * current_level + weight[:, 0] * target_level)
+        else:
+            vectors.append(np.tile(target, (frames, 1)))
+            levels.append(np.full(frames, float(target_level)))
+        motions.append(np.full(frames, name, dtype=object))
+        current, current_level = target, target_level
+    return np.concatenate(vectors), np.concatenate(levels), np.concatenate(motions).astype(str)
+
+
+def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, Any]) -> Scenario:
+    """Turn one ``scenarios.<name>`` entry of an experiment's section into arrays."""
+    control, fps = section["control"], section["fps"]
+    units = section["crbm"]["hidden"] if control["scheme"] != "none" else 0
+    clip_names = [clip["name"] for clip in section["clips"]]
+    start = spec.get("start", clip_names[0])
+    mode = spec.get("mode", section["generate"]["mode"])
+    if "sweep" in spec:
+        grid = spec["sweep"]["levels"]
+        if control["scheme"] != "gait":
+            raise ScenarioError(f"scenario {name}: a sweep needs the gait control scheme")
+        levels = np.linspace(grid["start"], grid["stop"], grid["num"])
+        starts = list(spec["sweep"]["starts"])
+        n_frames = int(round(spec["seconds"] * fps))
+        level = np.repeat(levels, len(starts))[:, None] * np.ones((1, n_frames))
+        runs_control = np.repeat(level[:, :, None], units, axis=2)
+        start_clips = starts * len(levels)
+        motion = np.full(level.shape, "", dtype=object).astype(str)
+    else:
+        runs = spec.get("runs", 1)
+        if "schedule" in spec:
+            schedule, level1, motion1 = _schedule(spec, control, units, fps, start)
+            n_frames = len(schedule)
+            if "seconds" in spec and int(round(spec["seconds"] * fps)) != n_frames:
+                raise ScenarioError(f"scenario {name}: seconds disagrees with the schedule's total")
+        else:
+            n_frames = int(round(spec["seconds"] * fps))
+            vector = control_vector(control, units, None if control["scheme"] == "none" else start)
+            schedule = np.tile(vector, (n_frames, 1))
+            level1 = np.full(n_frames, _level(control, start) if control["scheme"] != "none" else np.nan)
+            motion1 = np.full(n_frames, start if control["scheme"] != "none" else "", dtype=object).astype(str)
+        runs_control = np.repeat(schedule[None], runs, axis=0)
+        level = np.repeat(level1[None], runs, axis=0)
+        motion = np.repeat(motion1[None], runs, axis=0)
+        start_clips = [start] * runs
+    for clip in set(start_clips):
+        if clip not in clip_names:
+            raise ScenarioError(f"scenario {name}: start clip {clip!r} is not one of {clip_names}")
+    if "replay" in spec:
+        if spec["replay"]["part"] not in PARTS:
+            raise ScenarioError(f"scenario {name}: unknown part {spec['replay']['part']!r}")
+        if spec["replay"]["from_frame"] >= n_frames:
+            raise ScenarioError(f"scenario {name}: replay starts after the last frame")
+    return Scenario(
+        name=name,
+        spec=dict(spec),
+        n_frames=n_frames,
+        mode=mode,
+        control=runs_control,
+        level=level,
+        motion=motion,
+        start_clips=start_clips,
+        start_frame=int(spec.get("start_frame", 0)),
+    )
+
+
+def initial_past(hidden: np.ndarray, clip_index: np.ndarray, clip_names: list[str], scenario: Scenario,
+                 order: int, rng: np.random.Generator) -> np.ndarray:
+    """(R, order, H) past hidden states of each run; ``past[:, 0]`` is the most recent.
+
+    Taken from the start clip's frames ``start_frame .. start_frame + order - 1`` of
+    the encoded training data, plus the scenario's initial noise.
+    """
+    pasts = []
+    for clip in scenario.start_clips:
+        frames = np.flatnonzero(clip_index == clip_names.index(clip))
+        chosen = frames[scenario.start_frame : scenario.start_frame + order]
+        if len(chosen) < order:
+            raise ScenarioError(f"scenario {scenario.name}: clip {clip!r} has fewer than {order} frames after start_frame")
+        pasts.append(hidden[chosen[::-1]])
+    past = np.stack(pasts)
+    noise = scenario.spec.get("initial_noise", 0.0)
+    if noise:
+        past = np.clip(past + rng.normal(0.0, noise, size=past.shape), 0.0, 1.0)
+    return past

@@ -1,0 +1,66 @@
+# Stage 2: the DBN, layer by layer: the block-sparse RBM on single frames, the encoding of
+# every frame into hidden states, the CRBM on sequences of those states.
+
+
+rule train_rbm:
+    input:
+        data="results/{experiment}/data.h5",
+    output:
+        report(
+            "results/{experiment}/rbm.h5",
+            caption="../report/rbm.rst",
+            category="Artefacts",
+        ),
+    params:
+        section=section_json,
+    log:
+        "results/logs/{experiment}/train_rbm.log",
+    benchmark:
+        "results/benchmarks/{experiment}/train_rbm.tsv"
+    conda:
+        "../envs/tdbn.yaml"
+    shell:
+        "python -m tdbn train-rbm --section {params.section:q} --data {input.data:q} "
+        "--output {output:q} > {log:q} 2>&1"
+
+
+rule encode:
+    input:
+        data="results/{experiment}/data.h5",
+        rbm="results/{experiment}/rbm.h5",
+    output:
+        "results/{experiment}/hidden.h5",
+    params:
+        section=section_json,
+    log:
+        "results/logs/{experiment}/encode.log",
+    benchmark:
+        "results/benchmarks/{experiment}/encode.tsv"
+    conda:
+        "../envs/tdbn.yaml"
+    shell:
+        "python -m tdbn encode --section {params.section:q} --data {input.data:q} "
+        "--rbm {input.rbm:q} --output {output:q} > {log:q} 2>&1"
+
+
+rule train_crbm:
+    input:
+        data="results/{experiment}/data.h5",
+        hidden="results/{experiment}/hidden.h5",
+    output:
+        report(
+            "results/{experiment}/crbm.h5",
+            caption="../report/crbm.rst",
+            category="Artefacts",
+        ),
+    params:
+        section=section_json,
+    log:
+        "results/logs/{experiment}/train_crbm.log",
+    benchmark:
+        "results/benchmarks/{experiment}/train_crbm.tsv"
+    conda:
+        "../envs/tdbn.yaml"
+    shell:
+        "python -m tdbn train-crbm --section {params.section:q} --data {input.data:q} "
+        "--hidden {input.hidden:q} --output {output:q} > {log:q} 2>&1"

@@ -18,13 +18,10 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/data.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/generate.smk"
+include: "workflow/rules/analyse.smk"
 
 
 rule all:
     input:
-        [
-            f"results/{experiment}/generated/{scenario}.h5"
-            for experiment in EXPERIMENTS
-            for scenario in SECTIONS[experiment]["scenarios"]
-        ],
+        expand("results/{experiment}/metrics", experiment=EXPERIMENTS),
     default_target: True

@@ -131,9 +131,8 @@ def test_asf_lf_and_crlf_same(subject2_asf, tmp_path, skeleton):
     lf.write_bytes(subject2_asf.read_bytes().replace(b"\r\n", b"\n"))
     other = read_asf(lf)
     assert other.channels() == skeleton.channels() and other.children == skeleton.children
-    for name, bone in skeleton.bones.items():
-        np.testing.assert_array_equal(other.bones[name].direction, bone.direction)
-        assert other.bones[name].limits == bone.limits
+    assert other.bones == skeleton.bones  # Bone compares field by field, arrays by value
+    assert other.bones["lfemur"] != skeleton.bones["rfemur"] and len(set(other.bones.values())) == 30
 
 
 def test_asf_radians_are_converted(subject2_asf, tmp_path):
@@ -232,8 +231,7 @@ def test_asf_two_parents(subject2_asf, tmp_path):
     ],
 )
 def test_asf_bad_line(subject2_asf, tmp_path, startswith, replacement):
-    number = asf_line(subject2_asf, startswith, after=asf_line(subject2_asf, "name lhipjoint") - 3
-                      if startswith == "begin" else 0)
+    number = asf_line(subject2_asf, startswith)
     path = replace_line(subject2_asf, tmp_path / "bad.asf", number, replacement)
     with pytest.raises(AcclaimError) as excinfo:
         read_asf(path)

@@ -92,7 +92,7 @@ def _show(text: str, limit: int = 60) -> str:
 # --------------------------------------------------------------------------- data
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Bone:
     """One ASF bone (a ``begin ... end`` block of ``:bonedata``).
 
@@ -114,8 +114,19 @@ class Bone:
     def n_dof(self) -> int:
         return len(self.dof)
 
+    # Field-wise equality (arrays by value); the generated one would fail on arrays.
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Bone):
+            return NotImplemented
+        return (self.id, self.name, self.length, self.axis_order, self.dof, self.limits) == (
+            other.id, other.name, other.length, other.axis_order, other.dof, other.limits
+        ) and np.array_equal(self.direction, other.direction) and np.array_equal(self.axis, other.axis)
 
-@dataclass
+    def __hash__(self) -> int:
+        return hash((self.id, self.name, self.length, self.axis_order, self.dof))
+
+
+@dataclass(eq=False)  # identity: the generated == would compare arrays ambiguously
 class Skeleton:
     """An ASF skeleton.
 
@@ -167,7 +178,7 @@ class Skeleton:
         return order
 
 
-@dataclass
+@dataclass(eq=False)
 class Motion:
     """An AMC motion.
 
@@ -300,8 +311,8 @@ def _read_asf(path: str, data: bytes) -> Skeleton:
     block: dict | None = None       # the bone being read inside begin/end
     in_limits = False               # limits continue on lines starting with "("
     hierarchy_state = "before"      # before -> open -> closed
-    # Bone axis values are only converted to degrees once units are known; units come first
-    # in every real file, and a unit line after bonedata would be ambiguous, so reject it.
+    # Angles are converted to degrees as they are read, so :units must come before
+    # :root and :bonedata (it does in every real file); a later one is rejected.
 
     for number, text in _lines(path, data):
         tokens = text.split()
@@ -320,8 +331,8 @@ def _read_asf(path: str, data: bytes) -> Skeleton:
             seen[keyword] = number
             section = keyword
             in_limits = False
-            if keyword == ":units" and ":bonedata" in seen:
-                raise AcclaimError(path, number, ":units before :bonedata", _show(text))
+            if keyword == ":units" and (":bonedata" in seen or ":root" in seen):
+                raise AcclaimError(path, number, ":units before :root and :bonedata", _show(text))
             if keyword in (":version", ":name", ":skin"):
                 if keyword == ":name":
                     name = " ".join(tokens[1:])
@@ -626,7 +637,7 @@ def read_amc(path: str | os.PathLike, skeleton: Skeleton) -> Motion:
         return _read_amc(spath, _read_bytes(path), skeleton)
     except AcclaimError:
         raise
-    except (ValueError, IndexError, KeyError, TypeError, OverflowError, UnicodeError, MemoryError) as exc:
+    except (ValueError, IndexError, KeyError, TypeError, OverflowError, UnicodeError) as exc:
         raise AcclaimError(spath, None, "a well-formed AMC file", f"{type(exc).__name__}: {exc}") from None
 
 

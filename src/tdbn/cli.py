@@ -91,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_stage(sub, "train-crbm", "data.h5 + hidden.h5 -> crbm.h5", data, hidden)
     _add_stage(sub, "generate", "the model -> generated/<scenario>.h5", data, rbm, hidden, crbm,
                ("--scenario", {"required": True, "help": "scenario name in the section"}))
+    _add_stage(sub, "analyse", "data.h5 + generated/*.h5 -> metrics/*.csv (--output is the folder)", data,
+               ("--generated", {"nargs": "+", "required": True, "help": "generated/<scenario>.h5 files"}))
     return parser
 
 

@@ -14,10 +14,17 @@ from numbers import Integral, Real
 import numpy as np
 from scipy.special import expit
 from sklearn.base import BaseEstimator, TransformerMixin
-from sklearn.utils.validation import check_is_fitted
+from sklearn.exceptions import NotFittedError
+from scipy.linalg.blas import dgemm as _dgemm
 from threadpoolctl import threadpool_limits
 
-__all__ = ["GaussianBernoulliRBM", "TrainingDivergedError", "block_mask"]
+__all__ = [
+    "GaussianBernoulliRBM",
+    "TrainingDivergedError",
+    "accumulate_product_",
+    "block_mask",
+    "logistic_",
+]
 
 
 class TrainingDivergedError(ValueError):
@@ -58,63 +65,126 @@ def block_mask(part_of_visible, hidden_per_part: int, n_parts: int | None = None
     return part[:, None] == part_of_hidden[None, :]
 
 
-def _sigmoid_(x: np.ndarray) -> np.ndarray:
-    """In-place logistic function via ``(1 + tanh(x / 2)) / 2`` (about 2x faster than expit)."""
+def logistic_(x: np.ndarray, sign: float = 1.0) -> np.ndarray:
+    """In place: ``x <- sign * sigmoid(x)``, computed as ``(1 + tanh(x / 2)) / 2``.
+
+    About twice as fast as ``scipy.special.expit`` on small arrays; absolute error
+    below 2e-16 (for very negative ``x`` it returns 0 rather than a tiny positive
+    number). Returns ``x``.
+    """
     x *= 0.5
     np.tanh(x, out=x)
-    x *= 0.5
-    x += 0.5
+    x *= 0.5 * sign
+    x += 0.5 * sign
     return x
 
 
-class _Workspace:
-    """Preallocated minibatch buffers, so that the inner loop allocates nothing.
+def accumulate_product_(out: np.ndarray, alpha: float, a: np.ndarray, b: np.ndarray, beta: float):
+    """In place: ``out <- beta * out + alpha * a^T @ b`` (one BLAS ``dgemm``, no temporary).
+
+    ``out`` (m, n), ``a`` (k, m) and ``b`` (k, n) are C-ordered float64; BLAS sees
+    their transposes as Fortran-ordered arrays and writes ``out^T`` in place. Fuses
+    a momentum update ``velocity <- momentum velocity + step * gradient`` with the
+    product that computes the gradient. Returns ``out``.
+    """
+    result = _dgemm(alpha, b.T, a.T, beta, out.T, trans_b=1, overwrite_c=1)
+    if result.ctypes.data != out.ctypes.data:  # pragma: no cover (the wrapper copied)
+        out[...] = result.T
+    return out
+
+
+class _Minibatch:
+    """Buffers of one minibatch slot, preallocated so that the epoch loop allocates nothing.
 
     Biases are folded into one augmented matrix ``Wa`` of shape
     ``(n_visible + 1, n_hidden + 1)``: ``Wa[:nv, :nh] = W``, ``Wa[:nv, nh] = b``,
-    ``Wa[nv, :nh] = c`` (``Wa[nv, nh] = 0``), and the visible and hidden arrays carry
-    a trailing column of ones. Then ``va @ Wa`` is ``[c + v W, *]``, ``ha @ Wa.T`` is
-    ``[b + W h, *]`` and ``v0a^T h0a - v1a^T h1a`` holds the weight gradient with the
-    visible-bias gradient in its last column and the hidden-bias gradient in its last
-    row: one matrix product and one momentum update for all parameters.
+    ``Wa[nv, :nh] = c``, ``Wa[nv, nh] = 0``; visible and hidden rows carry a trailing
+    one. Then ``va @ Wa = [c + v W, *]`` and ``ha @ Wa.T = [b + W h, *]``. The positive
+    and negative phases are stacked, ``sv = [v0a; v1a]`` and ``sh = [h0a; -h1a]``, so
+    that the single product ``sv^T sh = v0a^T h0a - v1a^T h1a`` holds the weight
+    gradient with the visible-bias gradient in its last column and the hidden-bias
+    gradient in its last row: one product and one momentum update for all parameters.
+
+    ``sv`` and ``sh`` have ``2 * B`` rows (``B`` the batch size): rows ``[0, nb)``
+    are the positive phase, rows ``[B, B + nb)`` the negative phase; the rows of a
+    short last minibatch beyond ``nb`` stay zero and add nothing to the product.
     """
 
-    def __init__(self, batch_size: int, n_visible: int, n_hidden: int, mask: np.ndarray):
-        nv, nh = n_visible, n_hidden
-        self.nv, self.nh = nv, nh
-        grad_mask = np.zeros((nv + 1, nh + 1))
-        grad_mask[:nv, :nh] = mask
-        grad_mask[:nv, nh] = 1.0
-        grad_mask[nv, :nh] = 1.0
-        self.grad_mask = grad_mask
-        self.decay_mask = np.zeros((nv + 1, nh + 1))
-        self.decay_mask[:nv, :nh] = 1.0
-        self.h0 = np.ones((batch_size, nh + 1))  # [p(h | v0), 1]
-        self.hs = np.ones((batch_size, nh + 1))  # [binary sample, 1]
-        self.v1 = np.ones((batch_size, nv + 1))  # [reconstruction b + W h, 1]
-        self.h1 = np.ones((batch_size, nh + 1))  # [p(h | v1), 1]
-        self.diff = np.empty((batch_size, nv + 1))
-        self.grad = np.empty((nv + 1, nh + 1))
-        self.neg = np.empty((nv + 1, nh + 1))
+    def __init__(self, sv, sh, nb: int, uniforms):
+        B = sv.shape[0] // 2
+        self.nb, self.nv, self.nh = nb, sv.shape[1] - 1, sh.shape[1] - 1
+        self.sv, self.sh = sv, sh
+        self.v0a, self.v1 = sv[:nb], sv[B : B + nb]
+        self.h0, self.h1_neg = sh[:nb], sh[B : B + nb]
+        self.v0a[:, self.nv] = 1.0
+        self.v1[:, self.nv] = 1.0
+        self.hs = np.ones((nb, self.nh + 1))  # [binary sample, 1]; ones column never written
+        self.hk = np.empty((nb, self.nh + 1))  # p(h | v_k) of intermediate CD-k steps
+        self.uniforms = uniforms  # (cd_k, nb, nh)
 
-    def views(self, v0a, uniforms, scale):
-        """Per-minibatch views ``(v0a, uniforms, h0, hs, v1, h1, diff, grad_scale)``.
+    @classmethod
+    def alone(cls, v0, uniforms):
+        """A slot with its own buffers, holding the minibatch ``v0`` (nb, n_visible)."""
+        nb, nv = v0.shape
+        nh = uniforms.shape[-1]
+        slot = cls(np.zeros((2 * nb, nv + 1)), np.zeros((2 * nb, nh + 1)), nb, uniforms)
+        slot.v0a[:, :nv] = v0
+        return slot
 
-        ``grad_scale`` is the gradient mask times ``scale / nb`` (the minibatch mean, and
-        the learning rate when ``fit`` folds it in). Built once per minibatch slot, so the
-        epoch loop does no slicing.
+    def phases(self, Wa: np.ndarray) -> None:
+        """CD-k on ``self.v0a``: fills ``sv = [v0a; vka]`` and ``sh = [h0a; -hka]``.
+
+        ``self.uniforms`` (cd_k, nb, n_hidden) binarise the hidden samples. On return
+        ``v1`` holds the final reconstruction ``vk`` and ``h0`` / ``-h1_neg`` the
+        positive / negative hidden probabilities; ``sv^T sh`` is the minibatch *sum*
+        of the CD statistics (see :class:`_Updater`).
         """
-        nb = v0a.shape[0]
-        return (
-            v0a,
-            uniforms,
-            self.h0[:nb],
-            self.hs[:nb],
-            self.v1[:nb],
-            self.h1[:nb],
-            self.diff[:nb],
-            self.grad_mask * (scale / nb),
-        )
+        nv, nh = self.nv, self.nh
+        h0, hs, v1, h1_neg = self.h0, self.hs[:, :nh], self.v1, self.h1_neg
+        np.dot(self.v0a, Wa, out=h0)
+        logistic_(h0)
+        h0[:, nh] = 1.0
+        hp = h0[:, :nh]
+        last = len(self.uniforms) - 1
+        for step, step_uniforms in enumerate(self.uniforms):
+            np.less(step_uniforms, hp, out=hs)  # bool -> float64 binary sample
+            np.dot(self.hs, Wa.T, out=v1)  # [b + W h, junk]
+            v1[:, nv] = 1.0
+            if step < last:
+                np.dot(v1, Wa, out=self.hk)
+                hp = logistic_(self.hk)[:, :nh]
+        np.dot(v1, Wa, out=h1_neg)
+        logistic_(h1_neg, -1.0)
+        h1_neg[:, nh] = -1.0
+
+
+class _Updater:
+    """Momentum + L2-decay update of the augmented parameters ``Wa`` from one minibatch.
+
+    ``vel <- mask * (momentum vel + lr / nb sv^T sh) - lr weight_decay D * Wa`` and
+    ``Wa <- Wa + vel``, where ``sv^T sh`` is the minibatch sum of the CD statistics,
+    ``mask`` the connectivity (ones on the bias row and column) and ``D`` selects the
+    weights (no decay on biases). Since ``vel`` is zero off the mask, masking
+    ``momentum vel + step gradient`` equals masking the gradient alone; this lets one
+    ``dgemm`` compute the gradient and the momentum term together.
+    """
+
+    def __init__(self, Wa, grad_mask, learning_rate, momentum, weight_decay):
+        self.Wa, self.grad_mask = Wa, grad_mask
+        self.lr, self.mom = float(learning_rate), float(momentum)
+        self.velocity = np.zeros_like(Wa)
+        self.decay = np.zeros_like(Wa)
+        nv, nh = Wa.shape[0] - 1, Wa.shape[1] - 1
+        self.decay[:nv, :nh] = self.lr * weight_decay
+        self.decay_term = np.empty_like(Wa)
+
+    def __call__(self, slot: _Minibatch) -> None:
+        velocity = self.velocity
+        accumulate_product_(velocity, self.lr / slot.nb, slot.sv, slot.sh, self.mom)
+        velocity *= self.grad_mask
+        np.multiply(self.Wa, self.decay, out=self.decay_term)
+        velocity -= self.decay_term
+        self.Wa += velocity
 
 
 class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
@@ -151,6 +221,13 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
     (biases likewise, without decay). Weights outside the mask are zero at
     initialisation and stay exactly zero: their gradient is masked and their decay
     is ``weight_decay * 0``.
+
+    Implementation: the minibatch loop is kept lean (see :class:`_Minibatch` and
+    :class:`_Updater`): biases are folded into one augmented matrix, the positive
+    and negative statistics come from a single stacked product fused with the
+    momentum term in one BLAS ``dgemm``, every buffer is preallocated, an epoch's
+    random numbers are drawn in one call, and BLAS runs single-threaded (these
+    products are too small to gain from threads). The mask is applied densely.
 
     Parameters
     ----------
@@ -219,21 +296,26 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
         self.max_error = max_error
 
     # ------------------------------------------------------------------ inference
+    def _check_fitted(self):
+        # Cheap stand-in for sklearn's check_is_fitted (these methods run per frame).
+        if not hasattr(self, "weights_"):
+            raise NotFittedError(f"This {type(self).__name__} is not fitted yet: call fit first.")
+
     def transform(self, X):
         """Hidden probabilities ``p(h = 1 | v)``, shape ``(..., n_hidden)``."""
-        check_is_fitted(self, "weights_")
+        self._check_fitted()
         X = np.asarray(X, dtype=np.float64)
         return expit(X @ self.weights_ + self.hidden_bias_)
 
     def decode(self, hidden):
         """Gaussian mean ``b + W h`` of the visibles, shape ``(..., n_visible)``."""
-        check_is_fitted(self, "weights_")
+        self._check_fitted()
         hidden = np.asarray(hidden, dtype=np.float64)
         return hidden @ self.weights_.T + self.visible_bias_
 
     def free_energy(self, X):
         """``F(v) = sum (v - b)^2 / 2 - sum_j softplus(c_j + v . W[:, j])``, shape ``(...)``."""
-        check_is_fitted(self, "weights_")
+        self._check_fitted()
         X = np.asarray(X, dtype=np.float64)
         quadratic = 0.5 * np.sum((X - self.visible_bias_) ** 2, axis=-1)
         return quadratic - np.logaddexp(0.0, X @ self.weights_ + self.hidden_bias_).sum(axis=-1)
@@ -281,42 +363,6 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
                 )
         return X, mask
 
-    @staticmethod
-    def _cd_gradient(Wa, views, ws: _Workspace) -> float:
-        """CD-k gradient of one minibatch into ``ws.grad``; returns ``sum (v0 - vk)^2``.
-
-        ``Wa`` is the augmented parameter matrix, ``views`` come from
-        :meth:`_Workspace.views`: the minibatch ``v0a`` (B, n_visible + 1) with a
-        trailing column of ones, the uniforms (cd_k, B, n_hidden + 1) that binarise the
-        hidden samples (last column 0, so the ones column survives), the buffers, and
-        the gradient scale. On return ``ws.grad`` is ``grad_scale * (v0a^T h0a -
-        vka^T hka)``, i.e. ``scale`` times the masked minibatch-mean gradient
-        ``[[gW, gb], [gc, 0]]`` without weight decay; ``v1`` holds the final
-        reconstruction and ``h0`` / ``h1`` the positive / negative hidden probabilities.
-        """
-        v0a, uniforms, h0, hs, v1, h1, diff, grad_scale = views
-        nv, nh = ws.nv, ws.nh
-        np.dot(v0a, Wa, out=h0)
-        _sigmoid_(h0)
-        h0[:, nh] = 1.0
-        hp = h0
-        for step_uniforms in uniforms:
-            np.less(step_uniforms, hp, out=hs)  # bool -> float64 sample; last column 1
-            np.dot(hs, Wa.T, out=v1)  # [b + W h, junk]
-            v1[:, nv] = 1.0
-            np.dot(v1, Wa, out=h1)
-            _sigmoid_(h1)
-            h1[:, nh] = 1.0
-            hp = h1
-        grad, neg = ws.grad, ws.neg
-        np.dot(v0a.T, h0, out=grad)
-        np.dot(v1.T, h1, out=neg)
-        grad -= neg
-        grad *= grad_scale
-        np.subtract(v0a, v1, out=diff)  # last column 0
-        flat = diff.reshape(-1)
-        return float(np.dot(flat, flat))
-
     def _initialise(self, X, mask, rng):
         n_visible = X.shape[1]
         self.weights_ = rng.normal(0.0, 0.01, size=(n_visible, self.n_hidden)) * mask
@@ -334,30 +380,48 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
         Wa[nv, :nh] = c
         return Wa
 
+    @staticmethod
+    def _grad_mask(mask):
+        nv, nh = mask.shape
+        grad_mask = np.zeros((nv + 1, nh + 1))
+        grad_mask[:nv, :nh] = mask
+        grad_mask[:nv, nh] = 1.0
+        grad_mask[nv, :nh] = 1.0
+        return grad_mask
+
     def fit(self, X, y=None):
         """Train by CD-k on the frames of ``X`` (n_frames, n_visible), in a random order every epoch."""
         X, mask = self._validate(X)
         rng = np.random.default_rng(self.random_state)
         self._initialise(X, mask, rng)
-        n_frames, n_visible = X.shape
-        n_hidden, batch = self.n_hidden, min(self.batch_size, n_frames)
-        Wa = self._augment(self.weights_, self.visible_bias_, self.hidden_bias_)
-        ws = _Workspace(batch, n_visible, n_hidden, mask)
-        velocity = np.zeros_like(Wa)
-        decay = ws.decay_mask * (self.learning_rate * self.weight_decay)
-        decay_term = np.empty_like(Wa)
+        n_frames, nv = X.shape
+        nh, batch, cd_k = self.n_hidden, min(self.batch_size, n_frames), self.cd_k
         lr, mom = float(self.learning_rate), float(self.momentum)
-        Xa = np.ones((n_frames, n_visible + 1))
-        Xa[:, :n_visible] = X
-        shuffled = np.empty_like(Xa)
-        uniforms = np.zeros((self.cd_k, n_frames, n_hidden + 1))
-        batches = [
-            ws.views(shuffled[start : start + batch], uniforms[:, start : start + batch], lr)
-            for start in range(0, n_frames, batch)
-        ]
+        Wa = self._augment(self.weights_, self.visible_bias_, self.hidden_bias_)
+        update = _Updater(Wa, self._grad_mask(mask), lr, mom, float(self.weight_decay))
+        # All minibatch slots live in two big buffers: sv_all[i] = [v0a; v1a] of slot i.
+        n_batches = -(-n_frames // batch)
+        sv_all = np.zeros((n_batches, 2 * batch, nv + 1))
+        sh_all = np.zeros((n_batches, 2 * batch, nh + 1))
+        Xa = np.zeros((n_frames + 1, nv + 1))  # the data with a ones column, + a zero row
+        Xa[:n_frames, :nv] = X
+        Xa[:n_frames, nv] = 1.0
+        # Frame order, padded with the zero row to fill the short last minibatch.
+        order = np.full(n_batches * batch, n_frames)
+        order[:n_frames] = np.arange(n_frames)
+        shuffled = np.empty((n_batches * batch, nv + 1))
+        uniforms = np.empty((cd_k, n_frames, nh))
+        slots = []
+        for i, start in enumerate(range(0, n_frames, batch)):
+            nb = min(batch, n_frames - start)
+            slot = _Minibatch(sv_all[i], sh_all[i], nb, uniforms[:, start : start + nb])
+            slots.append((slot, slot.phases))
+        positive = sv_all[:, :batch]
+        shuffled_3d = shuffled.reshape(n_batches, batch, nv + 1)
+        diff = np.empty((n_batches, batch, nv + 1))
+        diff_flat = diff.reshape(-1)
         errors = np.zeros(self.n_epochs)
-        scale = 1.0 / (n_frames * n_visible)
-        cd_gradient = self._cd_gradient
+        scale = 1.0 / (n_frames * nv)
         progress = None
         if self.verbose:
             from tqdm.auto import tqdm
@@ -367,18 +431,16 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
             # Minibatch products are tiny: BLAS threads cost more than they give.
             with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
                 for epoch in range(self.n_epochs):
-                    order = rng.permutation(n_frames)
-                    uniforms[:, :, :n_hidden] = rng.random((self.cd_k, n_frames, n_hidden))
+                    rng.shuffle(order[:n_frames])  # in place; the padding stays last
+                    rng.random(out=uniforms)
                     np.take(Xa, order, axis=0, out=shuffled)
-                    sq_err = 0.0
-                    for views in batches:
-                        sq_err += cd_gradient(Wa, views, ws)  # ws.grad = lr * gradient
-                        # Momentum update of all parameters; decay on the weights only.
-                        velocity *= mom
-                        velocity += ws.grad
-                        np.multiply(Wa, decay, out=decay_term)
-                        velocity -= decay_term
-                        Wa += velocity
+                    positive[...] = shuffled_3d
+                    for slot, phases in slots:
+                        phases(Wa)
+                        update(slot)
+                    # Reconstruction error of the epoch (ones columns cancel, padding is 0).
+                    np.subtract(positive, sv_all[:, batch:], out=diff)
+                    sq_err = float(np.dot(diff_flat, diff_flat))
                     error = sq_err * scale
                     errors[epoch] = error
                     if not (np.isfinite(error) and np.isfinite(Wa.sum())) or error > self.max_error:
@@ -392,8 +454,8 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
         finally:
             if progress is not None:
                 progress.close()
-            self.weights_ = np.ascontiguousarray(Wa[:n_visible, :n_hidden])
-            self.visible_bias_ = Wa[:n_visible, n_hidden].copy()
-            self.hidden_bias_ = Wa[n_visible, :n_hidden].copy()
+            self.weights_ = np.ascontiguousarray(Wa[:nv, :nh])
+            self.visible_bias_ = Wa[:nv, nh].copy()
+            self.hidden_bias_ = Wa[nv, :nh].copy()
         self.reconstruction_error_ = errors
         return self

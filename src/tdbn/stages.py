@@ -8,6 +8,8 @@ Progress goes to stderr, which the rule sends to its log file.
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -176,6 +178,27 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
     )
 
 
+def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: list[str | Path],
+            output_dir: str | Path) -> Path:
+    """``data.h5`` + ``generated/*.h5`` -> ``metrics/<table>.csv`` (written whole, then renamed)."""
+    from tdbn.metrics import Experiment, analyse as analyse_tables
+
+    tables = analyse_tables(Experiment.load(data_path, generated_paths))
+    output_dir = Path(output_dir)
+    tmp = output_dir.with_name(f".{output_dir.name}.{os.getpid()}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for name, table in tables.items():
+        table.to_csv(tmp / f"{name}.csv", index=False, float_format="%.6g")
+    shutil.rmtree(output_dir, ignore_errors=True)
+    os.replace(tmp, output_dir)
+    summary = tables["summary"]
+    for row in summary.itertuples():
+        log(f"{section['experiment']}: {row.metric} = {row.value:.4g}"
+            + (f"  (target {row.target}: {'ok' if row.ok else 'MISSED'})" if row.target else ""))
+    return output_dir
+
+
 def run(args: argparse.Namespace) -> int:
     """Dispatch ``python -m tdbn <stage>``."""
     if args.stage == "preprocess":
@@ -186,6 +209,8 @@ def run(args: argparse.Namespace) -> int:
         encode(args.section, args.data, args.rbm, args.output)
     elif args.stage == "train-crbm":
         train_crbm(args.section, args.data, args.hidden, args.output)
+    elif args.stage == "analyse":
+        analyse(args.section, args.data, args.generated, args.output)
     elif args.stage == "generate":
         generate(args.section, args.scenario, args.data, args.rbm, args.hidden, args.crbm, args.output)
     else:  # pragma: no cover - argparse only offers known stages

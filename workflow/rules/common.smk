@@ -39,3 +39,10 @@ def clip_files(wildcards):
                 files.append(cmu_file(relative))
     # ancient(): a copy of the database is never newer-than-results, whatever its mtime.
     return [ancient(f) for f in files]
+
+
+def generated_files(wildcards):
+    return [
+        f"results/{wildcards.experiment}/generated/{scenario}.h5"
+        for scenario in SECTIONS[wildcards.experiment]["scenarios"]
+    ]

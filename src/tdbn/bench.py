@@ -1,0 +1,201 @@
+"""Throughput benchmark behind ``python -m tdbn bench [--json]``.
+
+Measures, on the walk training data (``T`` frames of 56 normalised joint angles):
+
+* ``train_walk_s``: the whole walk training, RBM (1000 epochs) + encoding + CRBM
+  (100 epochs), with the default hyperparameters;
+* ``rbm_epochs_per_s`` against ``sklearn_rbm_epochs_per_s``: our block-sparse
+  Gaussian RBM against scikit-learn's ``BernoulliRBM`` at equal shapes (T x 56 ->
+  150 hidden), batch size, learning rate and epochs (the data scaled to [0, 1] for
+  scikit-learn), measured alternately in one run, best of ``repeats``;
+* ``generate_frames_per_s_single`` / ``generate_frames_per_s_batch100``: frames per
+  second of the mean-field :class:`tdbn.generator.Generator` (free top layer,
+  ``gibbs_iterations`` per frame) with R = 1 and R = 100 runs;
+* ``matmul_frames_per_s_batch100_bound``: 100 times the number of
+  (100, 450) @ (450, 150) products per second (the dynamic-bias product of one batched
+  frame), an upper bound for the batched generator, and
+  ``batch100_fraction_of_bound``.
+
+Timings are best-of-``repeats`` wall-clock times (``time.perf_counter``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from tdbn.crbm import ConditionalRBM
+from tdbn.generator import Generator
+from tdbn.rbm import GaussianBernoulliRBM, block_mask
+
+__all__ = ["load_walk", "main", "run_benchmark"]
+
+WALK_CLIP = {
+    "name": "walk",
+    "asf": "subjects/02/02.asf",
+    "amc": "subjects/02/02_01.amc",
+    "start": 0,
+    "stop": None,
+    "sha256": None,
+}
+
+
+def load_walk(data_h5: str | Path | None = "results/walk/data.h5", cmu_root: str | Path | None = None):
+    """The walk's ``(normalized (T, 56), part (56,))``: from ``data.h5`` if present, else the CMU files.
+
+    ``cmu_root`` defaults to ``$TDBN_CMU_ROOT`` or ``../shared/data/cmu``.
+    """
+    if data_h5 is not None and Path(data_h5).is_file():
+        import h5py
+
+        with h5py.File(data_h5, "r") as f:
+            return np.asarray(f["normalized"], dtype=np.float64), np.asarray(f["part"], dtype=np.int64)
+    from tdbn.dataset import build_dataset
+
+    if cmu_root is None:
+        cmu_root = os.environ.get("TDBN_CMU_ROOT") or Path("..") / "shared" / "data" / "cmu"
+    data = build_dataset(cmu_root, [WALK_CLIP], {"scheme": "none"}, 20, fps=40.0)
+    return data.normalized, data.part
+
+
+def _best_time(function: Callable[[], object], repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def run_benchmark(
+    walk_frames,
+    part,
+    repeats: int = 3,
+    rbm_epochs: int = 200,
+    generate_frames_single: int = 2000,
+    generate_frames_batch: int = 200,
+    gibbs_iterations: int = 10,
+    progress: Callable[[str], None] | None = None,
+    seed: int = 0,
+) -> dict:
+    """Run every measurement (see the module docstring); returns a flat dict of numbers."""
+    say = progress or (lambda message: None)
+    X = np.ascontiguousarray(walk_frames, dtype=np.float64)
+    part = np.asarray(part, dtype=np.int64)
+    T, n_visible = X.shape
+    mask = block_mask(part, 30)
+    n_hidden = mask.shape[1]
+    result: dict = {"frames": T, "visible": n_visible, "hidden": n_hidden, "cpu_count": os.cpu_count()}
+
+    # 1. The whole walk training.
+    say(f"training the walk model (RBM 1000 epochs + CRBM 100 epochs on {T} frames), x{repeats}")
+    fitted = {}
+
+    def train():
+        rbm = GaussianBernoulliRBM(mask=mask, n_epochs=1000, random_state=seed).fit(X)
+        hidden = rbm.transform(X)
+        crbm = ConditionalRBM(n_hidden=20, order=3, n_epochs=100, random_state=seed)
+        crbm.fit(hidden, np.zeros(T, dtype=np.int64))
+        fitted.update(rbm=rbm, crbm=crbm, hidden=hidden)
+
+    result["train_walk_s"] = _best_time(train, repeats)
+    say(f"  train_walk_s = {result['train_walk_s']:.3f}")
+
+    # 2. RBM epochs per second, ours against scikit-learn, alternately.
+    from sklearn.neural_network import BernoulliRBM
+
+    span = np.ptp(X, axis=0)
+    X01 = (X - X.min(axis=0)) / np.where(span > 0, span, 1.0)
+    ours_best = theirs_best = np.inf
+    say(f"RBM throughput: ours vs sklearn BernoulliRBM, {rbm_epochs} epochs, batch 10, x{repeats}")
+    for _ in range(repeats):
+        ours = GaussianBernoulliRBM(mask=mask, n_epochs=rbm_epochs, random_state=seed)
+        ours_best = min(ours_best, _best_time(lambda: ours.fit(X), 1))
+        theirs = BernoulliRBM(
+            n_components=n_hidden, batch_size=10, learning_rate=1e-3, n_iter=rbm_epochs, random_state=seed
+        )
+        theirs_best = min(theirs_best, _best_time(lambda: theirs.fit(X01), 1))
+    result["rbm_epochs_per_s"] = rbm_epochs / ours_best
+    result["sklearn_rbm_epochs_per_s"] = rbm_epochs / theirs_best
+    result["rbm_speedup_vs_sklearn"] = theirs_best / ours_best
+    say(
+        f"  ours {result['rbm_epochs_per_s']:.0f} epochs/s, sklearn "
+        f"{result['sklearn_rbm_epochs_per_s']:.0f} epochs/s ({result['rbm_speedup_vs_sklearn']:.2f}x)"
+    )
+
+    # 3. Generation, R = 1 and R = 100, mean field, free top layer.
+    rbm, crbm, hidden = fitted["rbm"], fitted["crbm"], fitted["hidden"]
+    start_past = hidden[[2, 1, 0]][None]  # most recent first
+    for key, runs, frames in (
+        ("generate_frames_per_s_single", 1, generate_frames_single),
+        ("generate_frames_per_s_batch100", 100, generate_frames_batch),
+    ):
+        say(f"generation: R = {runs}, {frames} frames, gibbs_iterations = {gibbs_iterations}, x{repeats}")
+
+        def generate():
+            generator = Generator(
+                rbm, crbm, np.repeat(start_past, runs, axis=0), gibbs_iterations=gibbs_iterations
+            )
+            generator.run(frames)
+
+        result[key] = runs * frames / _best_time(generate, repeats)
+        say(f"  {key} = {result[key]:.0f}")
+
+    # 4. The matmul bound of one batched frame.
+    a = np.random.default_rng(seed).random((100, 3 * n_hidden))
+    b = crbm.autoregressive_.reshape(3 * n_hidden, n_hidden)
+    out = np.empty((100, n_hidden))
+    n_products = 200
+
+    def products():
+        for _ in range(n_products):
+            np.dot(a, b, out=out)
+
+    per_s = n_products / _best_time(products, repeats)
+    result["matmul_products_per_s_batch100"] = per_s
+    result["matmul_frames_per_s_batch100_bound"] = 100 * per_s
+    result["batch100_fraction_of_bound"] = (
+        result["generate_frames_per_s_batch100"] / result["matmul_frames_per_s_batch100_bound"]
+    )
+    say(
+        f"  bound {result['matmul_frames_per_s_batch100_bound']:.0f} frames/s; batch100 reaches "
+        f"{result['batch100_fraction_of_bound']:.1%} (with {gibbs_iterations} Gibbs iterations a frame)"
+    )
+    return result
+
+
+def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None) -> dict:
+    """Print progress lines, then the results (one JSON object, last, if ``json_output``).
+
+    ``walk`` is ``(normalized (T, 56), part (56,))``, a callable returning it, or
+    ``None`` for :func:`load_walk`.
+    """
+    stream = stream or sys.stdout
+
+    def say(message: str) -> None:
+        print(message, file=stream, flush=True)
+
+    if walk is None:
+        walk = load_walk
+    if callable(walk):
+        say("loading the walk data")
+        walk = walk()
+    frames, part = walk
+    result = run_benchmark(frames, part, repeats=repeats, progress=say)
+    if json_output:
+        print(json.dumps(result, sort_keys=True), file=stream, flush=True)
+    else:
+        for key in sorted(result):
+            value = result[key]
+            say(f"{key:40s} {value:.4g}" if isinstance(value, float) else f"{key:40s} {value}")
+    return result
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main(json_output="--json" in sys.argv[1:])

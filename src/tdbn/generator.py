@@ -1,0 +1,229 @@
+"""The one streaming motion generator: every scenario and interactive use go through it.
+
+A :class:`Generator` holds the past hidden states of ``R`` runs that advance together
+as one batch. Each :meth:`Generator.step` samples the current 1st-hidden-layer state
+in the CRBM given the past (and the control, if any), applies the clamping hook,
+shifts the state into the past and decodes it to joint angles with the RBM.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tdbn.crbm import ConditionalRBM
+from tdbn.rbm import GaussianBernoulliRBM
+
+__all__ = ["Generator"]
+
+_MODES = ("mean_field", "stochastic")
+
+
+class Generator:
+    r"""Generate motion from a trained TDBN (RBM + CRBM), ``R`` runs at a time.
+
+    Parameters
+    ----------
+    rbm : GaussianBernoulliRBM
+        Decodes a hidden state ``h`` to normalised angles ``b + W h``.
+    crbm : ConditionalRBM
+        The temporal layer over the RBM's hidden states.
+    past_hidden : array (R, order, H) or (order, H)
+        Initial past states; ``past_hidden[:, 0]`` is the most recent (t-1).
+    mode : {"mean_field", "stochastic"}, default="mean_field"
+        ``"mean_field"``: expected values instead of binary samples everywhere
+        ("Gibbs sampling is done deterministically by using an expected value as
+        unit's value rather than using a sampled binary value"). ``"stochastic"``:
+        binary samples of every unit at every Gibbs half-step, so the state shifted
+        into the past (and decoded) is a binary sample.
+    gibbs_iterations : int, default=10
+        Alternations ``h <- p(h | v)``, ``v <- p(v | h, past)`` per frame when the top
+        layer is free (no control). With a control the top layer is clamped and one
+        half-step gives the exact conditional, so no iteration is needed.
+    normalizer : (mean (n_visible,), std (n_visible,)) or None
+        If given, angles are de-normalised, ``x * std + mean`` (degrees).
+    random_state : int, numpy.random.Generator or None
+        Seed of the generator used in stochastic mode.
+
+    Notes
+    -----
+    One step, with ``b*`` the CRBM's dynamic bias of the current past:
+
+    * control ``u`` given: ``v = sigmoid(b* + u W^T)`` (stochastic: ``v ~ Bernoulli``).
+    * free top layer: start from ``v`` = the most recent past state; repeat
+      ``gibbs_iterations`` times ``h = sigmoid(c + v W)``, ``v = sigmoid(b* + h W^T)``
+      (stochastic: each sampled).
+    * ``clamp = (mask (H,) bool, values (R, H) or (H,))`` forces the masked units of
+      ``v`` to the given values after every update of ``v`` (so inside the Gibbs
+      iterations too) and hence before the shift into the past.
+    * the past shifts by one frame (``past[:, 0] = v``) in place;
+      ``angles = rbm.decode(v)``, de-normalised if a normalizer is given.
+    """
+
+    def __init__(
+        self,
+        rbm: GaussianBernoulliRBM,
+        crbm: ConditionalRBM,
+        past_hidden,
+        mode: str = "mean_field",
+        gibbs_iterations: int = 10,
+        normalizer=None,
+        random_state=None,
+    ):
+        if mode not in _MODES:
+            raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+        if int(gibbs_iterations) < 1:
+            raise ValueError("gibbs_iterations must be >= 1")
+        self.rbm, self.crbm = rbm, crbm
+        self.mode = mode
+        self.gibbs_iterations = int(gibbs_iterations)
+        self.rng = np.random.default_rng(random_state)
+        A = crbm.autoregressive_
+        self.order, self.n_hidden = A.shape[0], A.shape[1]
+        self.n_top = crbm.weights_.shape[1]
+        if rbm.weights_.shape[1] != self.n_hidden:
+            raise ValueError(
+                f"RBM has {rbm.weights_.shape[1]} hidden units, CRBM {self.n_hidden} visibles"
+            )
+        past = np.array(past_hidden, dtype=np.float64)
+        if past.ndim == 2:
+            past = past[None]
+        if past.ndim != 3 or past.shape[1:] != (self.order, self.n_hidden):
+            raise ValueError(
+                f"past_hidden must have shape (R, {self.order}, {self.n_hidden}), got {past.shape}"
+            )
+        self.n_runs = R = past.shape[0]
+        H = self.n_hidden
+        # Past as one C-contiguous (R, order, H) buffer shifted in place; its flat
+        # (R, order * H) view times the stacked A is the dynamic bias in one product.
+        self._past = np.ascontiguousarray(past)
+        self._dyn = np.empty((R, H))
+        self._v = np.empty((R, H))
+        self._h = np.empty((R, self.n_top))
+        self._u_v = np.empty((R, H))
+        self._u_h = np.empty((R, self.n_top))
+        if normalizer is None:
+            self._mean = self._std = None
+        else:
+            mean, std = normalizer
+            n_vis = rbm.weights_.shape[0]
+            self._mean = np.asarray(mean, dtype=np.float64).reshape(n_vis)
+            self._std = np.asarray(std, dtype=np.float64).reshape(n_vis)
+        self.frame = 0
+
+    @property
+    def past(self) -> np.ndarray:
+        """Copy of the current past hidden states, (R, order, H), most recent first."""
+        return self._past.copy()
+
+    # ---------------------------------------------------------------- internals
+    def _sample_(self, probabilities, uniforms):
+        self.rng.random(out=uniforms)
+        np.less(uniforms, probabilities, out=probabilities)
+        return probabilities
+
+    def _clamp_(self, v, clamp):
+        if clamp is not None:
+            mask, values = clamp
+            np.copyto(v, values, where=mask)
+
+    def _check_clamp(self, clamp):
+        if clamp is None:
+            return None
+        mask, values = clamp
+        mask = np.asarray(mask, dtype=bool)
+        values = np.asarray(values, dtype=np.float64)
+        if mask.shape != (self.n_hidden,):
+            raise ValueError(f"clamp mask must have shape ({self.n_hidden},), got {mask.shape}")
+        if values.shape not in ((self.n_hidden,), (self.n_runs, self.n_hidden)):
+            raise ValueError(
+                f"clamp values must have shape ({self.n_hidden},) or "
+                f"({self.n_runs}, {self.n_hidden}), got {values.shape}"
+            )
+        return mask, values
+
+    # ------------------------------------------------------------------- public
+    def step(self, control=None, clamp=None):
+        """Advance every run by one frame.
+
+        Parameters
+        ----------
+        control : array (K2,) or (R, K2) or None
+            Clamp the top layer to these values this frame; ``None``: free top layer.
+        clamp : (mask (H,) bool, values (H,) or (R, H)) or None
+            Force the masked hidden units to the given values this frame.
+
+        Returns
+        -------
+        hidden : ndarray (R, H)
+            The new current hidden state (also now ``past[:, 0]``).
+        angles : ndarray (R, n_visible)
+            Decoded joint angles (degrees if a normalizer was given, else normalised).
+        """
+        crbm, stochastic = self.crbm, self.mode == "stochastic"
+        clamp = self._check_clamp(clamp)
+        v, h = self._v, self._h
+        dyn = crbm.dynamic_bias(self._past, out=self._dyn)
+        if control is not None:
+            control = np.asarray(control, dtype=np.float64)
+            if control.shape not in ((self.n_top,), (self.n_runs, self.n_top)):
+                raise ValueError(
+                    f"control must have shape ({self.n_top},) or ({self.n_runs}, {self.n_top}), "
+                    f"got {control.shape}"
+                )
+            crbm.visible_probability(np.broadcast_to(control, h.shape), dyn, out=v)
+            if stochastic:
+                self._sample_(v, self._u_v)
+            self._clamp_(v, clamp)
+        else:
+            np.copyto(v, self._past[:, 0])
+            self._clamp_(v, clamp)
+            for _ in range(self.gibbs_iterations):
+                crbm.top_probability(v, out=h)
+                if stochastic:
+                    self._sample_(h, self._u_h)
+                crbm.visible_probability(h, dyn, out=v)
+                if stochastic:
+                    self._sample_(v, self._u_v)
+                self._clamp_(v, clamp)
+        past = self._past
+        past[:, 1:] = past[:, :-1]  # overlapping in-place shift (numpy buffers it)
+        past[:, 0] = v
+        angles = self.rbm.decode(v)
+        if self._std is not None:
+            angles *= self._std
+            angles += self._mean
+        self.frame += 1
+        return v.copy(), angles
+
+    def run(self, n_frames: int, control_schedule=None, clamp_schedule=None):
+        """Generate ``n_frames`` frames by repeated :meth:`step`.
+
+        Parameters
+        ----------
+        n_frames : int
+        control_schedule : array (T, K2) or (T, R, K2) or None
+            Row ``t`` is the control of frame ``t`` (``T >= n_frames``).
+        clamp_schedule : callable(frame) -> clamp or None, or None
+            Called with the 0-based frame index of this run; returns a ``clamp`` for
+            :meth:`step` or ``None``.
+
+        Returns
+        -------
+        hidden : ndarray (R, n_frames, H)
+        angles : ndarray (R, n_frames, n_visible)
+        """
+        n_frames = int(n_frames)
+        if control_schedule is not None:
+            control_schedule = np.asarray(control_schedule, dtype=np.float64)
+            if control_schedule.shape[0] < n_frames:
+                raise ValueError(
+                    f"control_schedule has {control_schedule.shape[0]} rows, need {n_frames}"
+                )
+        R, H = self.n_runs, self.n_hidden
+        hidden = np.empty((R, n_frames, H))
+        angles = np.empty((R, n_frames, self.rbm.weights_.shape[0]))
+        for t in range(n_frames):
+            control = None if control_schedule is None else control_schedule[t]
+            clamp = None if clamp_schedule is None else clamp_schedule(t)
+            hidden[:, t], angles[:, t] = self.step(control, clamp)
+        return hidden, angles

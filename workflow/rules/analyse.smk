@@ -1,0 +1,26 @@
+# Stage 4: every claim of chapter 5 as a number, from the artefacts.
+
+
+rule analyse:
+    input:
+        data="results/{experiment}/data.h5",
+        generated=generated_files,
+    output:
+        report(
+            directory("results/{experiment}/metrics"),
+            patterns=["{table}.csv"],
+            caption="../report/metrics.rst",
+            category="Metrics",
+            subcategory="{experiment}",
+        ),
+    params:
+        section=section_json,
+    log:
+        "results/logs/{experiment}/analyse.log",
+    benchmark:
+        "results/benchmarks/{experiment}/analyse.tsv"
+    conda:
+        "../envs/tdbn.yaml"
+    shell:
+        "python -m tdbn analyse --section {params.section:q} --data {input.data:q} "
+        "--generated {input.generated:q} --output {output:q} > {log:q} 2>&1"

@@ -169,3 +169,9 @@ experiments:
           - {hold: walk, seconds: 3}
           - {hold: bend, seconds: 0.4}
           - {hold: run, seconds: 4}
+      # the bend control held: the bend has an ending, so a fixed point, not a cycle
+      bend_hold:
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 3}
+          - {hold: bend, seconds: 6}

@@ -40,7 +40,9 @@ def training_windows(sequence_index, order: int) -> np.ndarray:
     if order < 0:
         raise ValueError("order must be >= 0")
     T = seq.shape[0]
-    ok = np.ones(max(T - order, 0), dtype=bool)
+    if T <= order:
+        return np.zeros(0, dtype=np.intp)
+    ok = np.ones(T - order, dtype=bool)
     for k in range(1, order + 1):
         ok &= seq[order - k : T - k] == seq[order:]
     return np.flatnonzero(ok) + order

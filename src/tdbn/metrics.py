@@ -20,6 +20,7 @@ import pandas as pd
 
 from tdbn import analysis
 from tdbn.artifacts import Artifact, read_artifact
+from tdbn.scenarios import segment_starts
 
 # The training motions are short (1.5 to 3 cycles), so generated periods are
 # compared after a settling transient and over a long stretch.
@@ -178,3 +179,158 @@ def analyse(exp: Experiment) -> dict[str, pd.DataFrame]:
     columns = ["metric", "value", "target", "ok"]
     tables["summary"] = pd.concat(summaries, ignore_index=True) if summaries else pd.DataFrame(columns=columns)
     return tables
+
+
+def _spec(exp: Experiment, scenario: str) -> dict[str, Any]:
+    return json.loads(exp.generated[scenario].attrs["scenario"])
+
+
+def _final_label(exp: Experiment, run: np.ndarray) -> str:
+    """The gait a run ends on: the majority label of its last second."""
+    return str(analysis.majority_label(exp.labels(run[-int(exp.fps):])))
+
+
+def switch_rows(exp: Experiment, scenario: str, tolerance: float = 0.15) -> list[dict[str, Any]]:
+    """An abrupt switch: the first gait before it, the time to the new cycle, no leap.
+
+    In stochastic mode a run never settles within ``tolerance`` of a cycle (it is
+    noisy by design), so there the transition is timed by the labels alone.
+    """
+    stochastic = exp.generated[scenario].attrs["mode"] == "stochastic"
+    summary = Summary()
+    spec = _spec(exp, scenario)
+    switch = segment_starts(spec, exp.fps)[1]
+    before, after = spec["schedule"][0]["hold"], spec["schedule"][1]["hold"]
+    for number, run in enumerate(exp.normalized(scenario)):
+        name = scenario if number == 0 else f"{scenario}[{number}]"
+        labels = exp.labels(run)
+        summary.add(f"{name}_before_fraction_{before}", analysis.fraction_labelled(labels, before, slice(0, switch)),
+                    ">= 0.9", lambda v: v >= 0.9)
+        within = ("0 to 20 frames", lambda v: 0 <= v <= 20)
+        if not stochastic:
+            # the new gait's cycle: this run's own settled last 2 s
+            cycle = run[-int(2 * exp.fps):]
+            distance = analysis.distance_to_cycle(run[None], cycle)[0]
+            summary.add(f"{name}_transition_frames", analysis.transition_time(switch, distance=distance,
+                        tolerance=tolerance), *within)
+        summary.add(f"{name}_transition_frames_labels", analysis.transition_time(switch, labels=labels,
+                    target=after), *(within if stochastic else ()))
+        summary.add(f"{name}_end_fraction_{after}", analysis.fraction_labelled(labels, after,
+                    slice(-int(exp.fps), None)), ">= 0.9", lambda v: v >= 0.9)
+        summary.add(f"{name}_max_step_over_training",
+                    analysis.max_step(run) / analysis.max_step_training(exp.training, exp.clip_index), "<= 1.5",
+                    lambda v: v <= 1.5)
+    return summary.rows
+
+
+def sweep_table(exp: Experiment, scenario: str = "bifurcation_sweep") -> pd.DataFrame:
+    """One row per run of the sweep: level, start gait, the gait it ends on."""
+    artifact = exp.generated[scenario]
+    runs = exp.normalized(scenario)
+    levels = artifact["level"][:, -1]
+    return pd.DataFrame({
+        "level": levels,
+        "start": [str(s) for s in artifact["start_clip"]],
+        "final": [_final_label(exp, run) for run in runs],
+    })
+
+
+def bistable(table: pd.DataFrame, walk: str = "walk", run: str = "run") -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+    """Levels, (L, 2) final labels (started from walk, from run), and the bistable range."""
+    levels = np.unique(table["level"].to_numpy())
+    finals = np.array([[table[(table.level == level) & (table.start == start)]["final"].iloc[0]
+                        for start in (walk, run)] for level in levels])
+    return levels, finals, analysis.bistable_range(levels, finals, walk, run)
+
+
+def gait_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
+    """Gait switches, hysteresis, the bistable range and stochastic spread (thesis 5.3)."""
+    summary = Summary()
+    tables: dict[str, pd.DataFrame] = {}
+    settle = int(SETTLE_S * exp.fps)
+    for gait in ("walk", "run"):
+        summary.add(f"period_training_{gait}_s", analysis.estimate_period(exp.clip(gait), exp.fps))
+    for scenario in ("walk_to_run", "run_to_walk"):
+        if scenario in exp.generated:
+            summary.rows.extend(switch_rows(exp, scenario))
+            run = exp.normalized(scenario)[0]
+            spec = _spec(exp, scenario)
+            first, second = spec["schedule"][0]["hold"], spec["schedule"][1]["hold"]
+            switch = segment_starts(spec, exp.fps)[1]
+            summary.add(f"{scenario}_period_{first}_s", analysis.estimate_period(run[settle // 2:switch], exp.fps))
+            summary.add(f"{scenario}_period_{second}_s", analysis.estimate_period(run[-settle * 2:], exp.fps))
+    levels_up = {}
+    for scenario, (source, target) in (("ramp_up", ("walk", "run")), ("ramp_down", ("run", "walk"))):
+        if scenario in exp.generated:
+            run = exp.normalized(scenario)[0]
+            level = exp.generated[scenario]["level"][0]
+            levels_up[scenario] = summary.add(f"{scenario}_switch_level",
+                                              analysis.switch_level(level, exp.labels(run), source, target))
+    if len(levels_up) == 2:
+        summary.add("hysteresis_width", analysis.hysteresis_width(levels_up["ramp_up"], levels_up["ramp_down"]),
+                    ">= 0.05", lambda v: v >= 0.05)
+    if "bifurcation_sweep" in exp.generated:
+        table = sweep_table(exp)
+        tables["bifurcation_sweep"] = table
+        levels, _, (low, high) = bistable(table)
+        summary.add("bistable_low", low)
+        summary.add("bistable_high", high)
+        summary.add("bistable_width", high - low if np.isfinite(low) else 0.0)
+        if len(levels_up) == 2:
+            # agreement: the bistable range lies between the ramps' switch levels, to one grid step
+            step = float(np.min(np.diff(levels)))
+            agrees = (np.isfinite(low) and levels_up["ramp_down"] - step <= low
+                      and high <= levels_up["ramp_up"] + step)
+            summary.add("bistable_range_agrees_with_ramps", float(agrees), "1 (agrees)", lambda v: v == 1.0)
+    if "transitions_stochastic" in exp.generated:
+        summary.add("stochastic_path_spread", analysis.path_spread(exp.normalized("transitions_stochastic")),
+                    ">= 0.05", lambda v: v >= 0.05)
+        summary.rows.extend(switch_rows(exp, "transitions_stochastic"))
+    tables["summary"] = summary.table()
+    return tables
+
+
+def bend_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
+    """How far each bend scenario gets into the bend, and that it ends running (thesis 5.4)."""
+    summary = Summary()
+    deepest_index, deepest = analysis.deepest_pose(exp.training, exp.clip_index, exp.clip_names.index("bend"))
+    summary.add("bend_deepest_training_frame", deepest_index)
+    rows = []
+    for scenario in ("bend_complete", "bend_interrupted_mid", "bend_interrupted_early"):
+        if scenario not in exp.generated:
+            continue
+        run = exp.normalized(scenario)[0]
+        labels = exp.labels(run)
+        starts = segment_starts(_spec(exp, scenario), exp.fps)
+        closest, frame = analysis.closest_approach(run, deepest)
+        rows.append({"scenario": scenario, "bend_start_frame": starts[1], "run_start_frame": starts[2],
+                     "closest_to_deepest": closest, "closest_frame": frame,
+                     "frames_in_bend": analysis.frames_in(labels, "bend"),
+                     "walk_before_fraction": analysis.fraction_labelled(labels, "walk", slice(0, starts[1])),
+                     "run_last_second_fraction": analysis.fraction_labelled(labels, "run",
+                                                                            slice(-int(exp.fps), None))})
+        summary.add(f"{scenario}_closest_to_deepest", closest,
+                    "<= 0.5" if scenario == "bend_complete" else "", (lambda v: v <= 0.5)
+                    if scenario == "bend_complete" else None)
+        summary.add(f"{scenario}_frames_in_bend", rows[-1]["frames_in_bend"])
+        summary.add(f"{scenario}_walk_before_fraction", rows[-1]["walk_before_fraction"], ">= 0.9",
+                    lambda v: v >= 0.9)
+        summary.add(f"{scenario}_run_last_second_fraction", rows[-1]["run_last_second_fraction"], ">= 0.9",
+                    lambda v: v >= 0.9)
+    if len(rows) == 3:
+        closest = [row["closest_to_deepest"] for row in rows]
+        summary.add("bend_order_complete_mid_early", float(closest[0] < closest[1] < closest[2]),
+                    "1 (complete < mid < early)", lambda v: v == 1.0)
+    if "bend_hold" in exp.generated:
+        at_rest, step = analysis.comes_to_rest(exp.normalized("bend_hold")[0], tail_frames=int(exp.fps))
+        summary.add("bend_hold_tail_max_step", step)
+        summary.add("bend_hold_comes_to_rest", float(at_rest), "1 (a fixed point)", lambda v: v == 1.0)
+    tables = {"bend": pd.DataFrame(rows), "summary": summary.table()}
+    return tables
+
+
+ANALYSES.extend([
+    (gait_metrics, ("walk_to_run", "run_to_walk", "ramp_up", "ramp_down", "transitions_stochastic",
+                    "bifurcation_sweep")),
+    (bend_metrics, ("bend_complete", "bend_interrupted_mid", "bend_interrupted_early", "bend_hold")),
+])

@@ -69,8 +69,8 @@ def logistic_(x: np.ndarray, sign: float = 1.0) -> np.ndarray:
     """In place: ``x <- sign * sigmoid(x)``, computed as ``(1 + tanh(x / 2)) / 2``.
 
     About twice as fast as ``scipy.special.expit`` on small arrays; absolute error
-    below 2e-16 (for very negative ``x`` it returns 0 rather than a tiny positive
-    number). Returns ``x``.
+    at most a few 1e-16 (for very negative ``x`` it returns 0 rather than a tiny
+    positive number). Returns ``x``.
     """
     x *= 0.5
     np.tanh(x, out=x)

@@ -70,13 +70,22 @@ def _level(control: Mapping[str, Any], motion: str) -> float:
     return float("nan")
 
 
+def segment_frames(spec: Mapping[str, Any], fps: float) -> list[int]:
+    """Number of frames of each schedule segment (seconds rounded to whole frames)."""
+    return [int(round(segment["seconds"] * fps)) for segment in spec["schedule"]]
+
+
+def segment_starts(spec: Mapping[str, Any], fps: float) -> list[int]:
+    """First frame of each schedule segment: where the control switches or a ramp begins."""
+    return [0, *np.cumsum(segment_frames(spec, fps))[:-1].tolist()]
+
+
 def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, fps: float, start: str):
     """(T, K) control, (T,) level and (T,) motion of a schedule of segments."""
     vectors, levels, motions = [], [], []
     current = control_vector(control, units, None if control["scheme"] == "none" else start)
     current_level = _level(control, start) if control["scheme"] != "none" else float("nan")
-    for number, segment in enumerate(spec["schedule"]):
-        frames = int(round(segment["seconds"] * fps))
+    for number, (segment, frames) in enumerate(zip(spec["schedule"], segment_frames(spec, fps))):
         kinds = [k for k in ("hold", "ramp", "level") if k in segment]
         if len(kinds) != 1:
             raise ScenarioError(f"schedule segment {number}: give exactly one of hold, ramp, level")

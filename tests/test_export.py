@@ -253,7 +253,8 @@ def test_amc_export_round_trip(tmp_path, skeleton, subject2_asf, walk_amc):
     back = read_amc(amc, read_asf(asf))
     np.testing.assert_array_equal(back.angles(channels), angles)  # repr: exact
     np.testing.assert_array_equal(back.root[:, [0, 2]], 0.0)
-    np.testing.assert_array_equal(back.root[:, 1], motion.root[:, 1].mean())
+    np.testing.assert_array_equal(back.root[:, 1], pose.height)
+    assert pose.height == pytest.approx(motion.root[:, 1].mean(), rel=1e-12)
     np.testing.assert_array_equal(back.root[:, 3:], np.tile(pose.rotation, (115, 1)))
     assert not list(tmp_path.glob("export/.*"))  # no temporary files left
 

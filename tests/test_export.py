@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -116,11 +117,11 @@ def _amc(cmu_root: Path, name: str) -> Path:
 # ----------------------------------------------------------------------------- BVH
 
 
-@pytest.mark.parametrize("clip, stride", [("02_01", 1), ("02_03", 1), ("02_06", 1)])
-def test_bvh_positions_match_fk_on_cmu_clips(tmp_path, cmu_root, skeleton, clip, stride):
-    motion = read_amc(_amc(cmu_root, clip), skeleton)
+@pytest.mark.parametrize("clip", ["02_01", "02_03", "02_06"])
+def test_bvh_positions_match_fk_on_cmu_clips(tmp_path, cmu_root, skeleton, clip):
+    motion = read_amc(_amc(cmu_root, clip), skeleton)  # every frame, every joint (02_06: 2235 frames)
     out = export_bvh(tmp_path / f"{clip}.bvh", skeleton, motion, frame_time=1 / 120)
-    mocap = assert_bvh_matches_fk(skeleton, motion.values, out.read_text(), slice(None, None, stride))
+    mocap = assert_bvh_matches_fk(skeleton, motion.values, out.read_text())
     assert mocap.nframes == motion.n_frames
 
 
@@ -257,6 +258,9 @@ def test_amc_export_round_trip(tmp_path, skeleton, subject2_asf, walk_amc):
     assert pose.height == pytest.approx(motion.root[:, 1].mean(), rel=1e-12)
     np.testing.assert_array_equal(back.root[:, 3:], np.tile(pose.rotation, (115, 1)))
     assert not list(tmp_path.glob("export/.*"))  # no temporary files left
+    umask = os.umask(0)
+    os.umask(umask)
+    assert {amc.stat().st_mode & 0o777, asf.stat().st_mode & 0o777} == {0o666 & ~umask}
 
 
 def test_amc_export_with_a_height_and_subset_of_channels(tmp_path, skeleton, subject2_asf):

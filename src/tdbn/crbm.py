@@ -187,13 +187,17 @@ class ConditionalRBM(BaseEstimator):
 
     For ``k > 1`` the chain continues from a binary sample of ``h1`` (unclamped). Then::
 
-        dW = <v0 h0^T> - <v1 h1^T>    dA[k] = <v_{t-k-1}^T (v0 - v1)>
+        dW = <v0 h0^T> - <v1 h1^T>    dA[k] = <past_k^T (v0 - v1)>
         db = <v0 - v1>                dc = <h0 - h1>
 
-    (``<.>`` the minibatch mean), i.e. ``-d/dθ [F(v0) - F(v1)]`` (free) or
-    ``-d/dθ [E(v0, control) - F(v1)]`` (clamped) with ``v1`` held fixed. Updates use
+    (``<.>`` the minibatch mean; ``past_k`` is the state ``k + 1`` frames back),
+    i.e. ``-d/dθ [F(v0) - F(v1)]`` (free) or ``-d/dθ [E(v0, control) - F(v1)]``
+    (clamped) with ``v1`` held fixed. Updates use
     momentum and L2 weight decay on ``W`` and ``A`` (not on biases), exactly as in
-    :class:`tdbn.rbm.GaussianBernoulliRBM`.
+    :class:`tdbn.rbm.GaussianBernoulliRBM`. Initialisation: ``W`` and ``A``
+    ``~ N(0, 0.01^2)`` (drawn in that order), biases 0; per epoch one permutation of
+    the training windows and one call for all uniforms (``cd_k`` per window and top
+    unit, drawn also when clamped training needs fewer).
 
     Parameters
     ----------

@@ -168,12 +168,41 @@ def held_root(skeleton: Skeleton, n_frames: int, pose: RootPose | None) -> np.nd
 # --------------------------------------------------------------------------- AMC
 
 
+def readable(path: str | os.PathLike) -> None:
+    """Give a file made by ``mkstemp`` (mode 0600) the usual mode, 0666 less the umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to a temporary file beside ``path``, then rename it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        readable(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
 def _atomic_copy(source: Path, target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     try:
         shutil.copyfile(source, tmp)
+        readable(tmp)
         os.replace(tmp, target)
     except BaseException:
         try:
@@ -212,6 +241,7 @@ def export_amc(path: str | os.PathLike, skeleton: Skeleton, asf_path: str | os.P
         asf_target = Path(asf_path)
         header = str(asf_path)
     write_amc(path, values, skeleton, asf_path=header)
+    readable(path)  # write_amc's temporary file is 0600
     return path, asf_target
 
 
@@ -318,7 +348,8 @@ def _make_continuous_joints(angles_fj3: np.ndarray) -> np.ndarray:
 
 
 def _fmt(values: Sequence[float], decimals: int = 6) -> str:
-    return " ".join(f"{v:.{decimals}f}" for v in values)
+    tiny = 0.5 * 10.0 ** -decimals
+    return " ".join(f"{(0.0 if abs(v) < tiny else v):.{decimals}f}" for v in values)
 
 
 def _hierarchy_lines(skeleton: Skeleton, order: str, decimals: int) -> tuple[list[str], list[str]]:
@@ -396,8 +427,4 @@ def export_bvh(path: str | os.PathLike, skeleton: Skeleton, values: Mapping[str,
             root = held_root(skeleton, angles.shape[0], root if isinstance(root, RootPose) else None)
         values = values_from_angles(skeleton, list(channels), angles, root)
     text = bvh_text(skeleton, values, frame_time=frame_time, angle_unit=angle_unit, decimals=decimals)
-    path = Path(path)
-    from tdbn.acclaim import _atomic_write_bytes
-
-    _atomic_write_bytes(path, text.encode("ascii"))
-    return path
+    return atomic_write_bytes(path, text.encode("ascii"))

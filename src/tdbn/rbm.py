@@ -222,6 +222,11 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
     initialisation and stay exactly zero: their gradient is masked and their decay
     is ``weight_decay * 0``.
 
+    Initialisation: ``W ~ N(0, 0.01^2)`` times the mask, visible bias = the data
+    mean (zero for normalised data), hidden bias 0. Random draws, in order: the
+    initial weights, then per epoch a permutation of the frames and all the
+    uniforms that binarise that epoch's hidden samples (one call).
+
     Implementation: the minibatch loop is kept lean (see :class:`_Minibatch` and
     :class:`_Updater`): biases are folded into one augmented matrix, the positive
     and negative statistics come from a single stacked product fused with the

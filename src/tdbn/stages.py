@@ -8,6 +8,7 @@ Progress goes to stderr, which the rule sends to its log file.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import sys
@@ -20,7 +21,7 @@ from tdbn import analysis, artifacts
 from tdbn.crbm import ConditionalRBM
 from tdbn.dataset import PARTS, build_dataset
 from tdbn.generator import Generator
-from tdbn.rbm import GaussianBernoulliRBM, block_mask
+from tdbn.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask
 from tdbn.scenarios import compile_scenario, initial_past, scenario_seed
 
 
@@ -37,6 +38,15 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path) ->
         output, "data", data.datasets(), section=section, inputs=data.inputs,
         attrs={"fps": data.fps, "source_fps": data.source_fps},
     )
+
+
+@contextlib.contextmanager
+def _naming(section: dict[str, Any]):
+    """Say which experiment a diverging training run belongs to."""
+    try:
+        yield
+    except TrainingDivergedError as exc:
+        raise TrainingDivergedError(f"experiment {section['experiment']}: {exc}") from exc
 
 
 def stage_seed(section: dict[str, Any], stage: str) -> int:
@@ -64,7 +74,8 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
         n_hidden=mask.shape[1], mask=mask, random_state=stage_seed(section, "rbm"), verbose=True,
         **_training_params(spec),
     )
-    model.fit(data["normalized"])
+    with _naming(section):
+        model.fit(data["normalized"])
     log(f"{section['experiment']}: RBM {mask.shape[0]}x{mask.shape[1]}, {int(mask.sum())} edges, "
         f"final reconstruction error {model.reconstruction_error_[-1]:.4f}")
     return artifacts.write_artifact(
@@ -107,7 +118,8 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
         n_hidden=spec["hidden"], order=spec["order"], random_state=stage_seed(section, "crbm"), verbose=True,
         **_training_params(spec),
     )
-    model.fit(hidden, data["clip_index"], control)
+    with _naming(section):
+        model.fit(hidden, data["clip_index"], control)
     log(f"{section['experiment']}: CRBM order {spec['order']}, {spec['hidden']} top units "
         f"({'clamped control' if control is not None else 'free'}), final reconstruction error "
         f"{model.reconstruction_error_[-1]:.5f}")
@@ -147,6 +159,11 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
         replay = compiled.spec["replay"]
         reference_hidden, reference_normalized = engine().run(compiled.n_frames, control)
         period_s = analysis.estimate_period(reference_normalized[0], section["fps"])
+        if not np.isfinite(period_s):
+            # an untrained or non-rhythmic model: fall back to the start clip's training period
+            start = data["normalized"][data["clip_index"] == clip_names.index(compiled.start_clips[0])]
+            period_s = analysis.estimate_period(start, section["fps"])
+            log(f"{scenario}: the reference run is not periodic; using the training period {period_s:.3f} s")
         delay = int(round(replay["delay_cycles"] * period_s * section["fps"]))
         part_mask = np.repeat(np.arange(len(PARTS)) == PARTS.index(replay["part"]),
                               section["rbm"]["hidden_per_part"])

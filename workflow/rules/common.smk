@@ -10,7 +10,7 @@ EXPERIMENTS = list(config["experiments"])
 
 # `--config cmu_root=...` beats TDBN_CMU_ROOT, which beats config.yaml.
 CMU_ROOT = str(
-    resolve_root(config["cmu_root"], workflow.config_settings.overwrite_config.get("cmu_root"))
+    resolve_root(config["cmu_root"], workflow.config_settings.config.get("cmu_root"))
 )
 CMU_URL = config.get("cmu_url", "http://mocap.cs.cmu.edu")
 

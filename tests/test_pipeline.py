@@ -1,0 +1,194 @@
+"""The whole DAG through Snakemake on the smoke overlay: contract, provenance,
+reproducibility, interrupted and diverging stages."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tdbn import artifacts
+
+REPO = Path(__file__).resolve().parents[1]
+SMOKE = REPO / "tests" / "config" / "smoke.yaml"
+STAGE_OF = {"data.h5": "data", "rbm.h5": "rbm", "hidden.h5": "hidden", "crbm.h5": "crbm"}
+
+pytestmark = pytest.mark.slow
+
+
+def snakemake(workdir: Path, cmu_root: Path, *targets: str, config: tuple[str, ...] = (),
+              overlays: tuple[Path, ...] = (), check: bool = True) -> subprocess.CompletedProcess:
+    """Run the real Snakefile in ``workdir`` over config.yaml + the smoke overlay (+ ``overlays``)."""
+    command = [
+        sys.executable, "-m", "snakemake", *(targets or ("all",)), "-s", str(REPO / "Snakefile"),
+        "-d", str(workdir), "--cores", "2", "--quiet", "all",
+        "--configfile", str(REPO / "config.yaml"), str(SMOKE), *map(str, overlays),
+    ]
+    if config:
+        command += ["--config", *config]
+    env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root), "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    if check and result.returncode != 0:
+        raise AssertionError(f"snakemake failed ({result.returncode}):\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}")
+    return result
+
+
+def smoke_config() -> dict:
+    config = yaml.safe_load((REPO / "config.yaml").read_text())
+    overlay = yaml.safe_load(SMOKE.read_text())
+
+    def merge(base, extra):
+        for key, value in extra.items():
+            if isinstance(value, dict) and isinstance(base.get(key), dict):
+                merge(base[key], value)
+            else:
+                base[key] = value
+
+    merge(config, overlay)
+    return config
+
+
+@pytest.fixture(scope="module")
+def smoke_runs(tmp_path_factory, cmu_root) -> tuple[Path, Path]:
+    """Two independent runs of the smoke DAG with the same config and seed."""
+    first, second = tmp_path_factory.mktemp("smoke1"), tmp_path_factory.mktemp("smoke2")
+    snakemake(first, cmu_root)
+    snakemake(second, cmu_root)
+    return first, second
+
+
+def h5_files(workdir: Path) -> list[Path]:
+    return sorted((workdir / "results").rglob("*.h5"))
+
+
+def test_every_artefact_keeps_the_contract(smoke_runs):
+    workdir = smoke_runs[0]
+    config = smoke_config()
+    for experiment, spec in config["experiments"].items():
+        base = workdir / "results" / experiment
+        for name, stage in STAGE_OF.items():
+            artifact = artifacts.read_artifact(base / name, stage)  # raises on any departure
+            assert artifact.attrs["package_version"]
+        data = artifacts.read_artifact(base / "data.h5", "data")
+        rbm = artifacts.read_artifact(base / "rbm.h5", "rbm")
+        hidden = artifacts.read_artifact(base / "hidden.h5", "hidden")
+        crbm = artifacts.read_artifact(base / "crbm.h5", "crbm")
+        T = data["angles"].shape[0]
+        assert data["angles"].shape == data["normalized"].shape == (T, 56)
+        assert rbm["weights"].shape == rbm["mask"].shape == (56, 150)
+        assert np.all(rbm["weights"][~rbm["mask"]] == 0)
+        assert hidden["hidden"].shape == (T, 150)
+        K2 = crbm["weights"].shape[1]
+        assert crbm["autoregressive"].shape == (3, 150, 150)
+        assert crbm["hidden_bias"].shape == (K2,)
+        K = data["control"].shape[1]
+        assert K == (0 if spec["control"]["scheme"] == "none" else K2)
+        for scenario, scenario_spec in spec["scenarios"].items():
+            generated = artifacts.read_artifact(base / "generated" / f"{scenario}.h5", "generated")
+            R, T_gen, H = generated["hidden"].shape
+            assert H == 150 and generated["angles"].shape == (R, T_gen, 56)
+            assert generated["control"].shape == (R, T_gen, K)
+            assert json.loads(generated.attrs["scenario"])["name"] == scenario
+            assert generated.attrs["mode"] in ("mean_field", "stochastic")
+            assert R == scenario_spec.get("runs", R)
+
+
+def test_provenance_chain(smoke_runs):
+    workdir = smoke_runs[0]
+    expected = {
+        "data.h5": {"02.asf"}, "rbm.h5": {"data.h5"}, "hidden.h5": {"data.h5", "rbm.h5"},
+        "crbm.h5": {"data.h5", "hidden.h5"},
+    }
+    for path in h5_files(workdir):
+        artifact = artifacts.read_artifact(path)
+        inputs = artifact.inputs
+        assert inputs, f"{path} records no inputs"
+        names = {Path(p).name for p in inputs}
+        if path.name in expected:
+            assert expected[path.name] <= names, (path, names)
+        elif path.parent.name == "generated":
+            assert names == {"data.h5", "rbm.h5", "hidden.h5", "crbm.h5"}
+        for input_path, digest in inputs.items():
+            resolved = Path(input_path) if Path(input_path).is_absolute() else workdir / input_path
+            assert artifacts.sha256_file(resolved) == digest, f"{path}: input {input_path} changed"
+
+
+def test_same_config_and_seed_give_identical_datasets(smoke_runs):
+    first, second = smoke_runs
+    files = h5_files(first)
+    assert len(files) >= 20
+    for path in files:
+        other = second / path.relative_to(first)
+        a, b = artifacts.read_artifact(path), artifacts.read_artifact(other)
+        assert a.datasets.keys() == b.datasets.keys()
+        for name in a.datasets:
+            assert a[name].dtype == b[name].dtype and a[name].shape == b[name].shape
+            assert a[name].tobytes() == b[name].tobytes(), f"{path}:{name} differs between two runs"
+        for key in ("config_sha256", "stage"):
+            assert a.attrs[key] == b.attrs[key]
+        # the same inputs; their sums differ only through the inputs' own creation times
+        assert a.inputs.keys() == b.inputs.keys()
+
+
+def test_different_seeds_give_different_weights(smoke_runs, cmu_root, tmp_path):
+    snakemake(tmp_path, cmu_root, "results/walk/crbm.h5", config=("seed=1",))
+    ours = artifacts.read_artifact(smoke_runs[0] / "results/walk/rbm.h5", "rbm")
+    theirs = artifacts.read_artifact(tmp_path / "results/walk/rbm.h5", "rbm")
+    assert not np.array_equal(ours["weights"], theirs["weights"])
+    assert ours.attrs["config_sha256"] != theirs.attrs["config_sha256"]
+
+
+def test_stage_killed_while_writing_leaves_nothing_and_is_remade(cmu_root, tmp_path):
+    """SIGKILL a real generate stage while its artefact is being written."""
+    snakemake(tmp_path, cmu_root, "results/walk_run/crbm.h5")
+    section = json.loads(subprocess.run(
+        [sys.executable, "-c", (
+            "import json,sys,yaml; from tdbn.config import experiment_section, validate_config;"
+            "c=yaml.safe_load(open(sys.argv[1])); print(json.dumps(experiment_section(c,'walk_run')))"
+        ), str(REPO / "config.yaml")], capture_output=True, text=True, check=True).stdout)
+    # a big sweep, so that writing takes long enough to be caught in the act
+    section["scenarios"]["big_sweep"] = {"seconds": 60, "sweep": {"levels": {"start": 0, "stop": 1, "num": 40},
+                                                                   "starts": ["walk", "run"]}}
+    results = tmp_path / "results" / "walk_run"
+    output = results / "generated" / "big_sweep.h5"
+    command = [sys.executable, "-m", "tdbn", "generate", "--section", json.dumps(section), "--scenario", "big_sweep",
+               "--data", str(results / "data.h5"), "--rbm", str(results / "rbm.h5"),
+               "--hidden", str(results / "hidden.h5"), "--crbm", str(results / "crbm.h5"), "--output", str(output)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    caught = False
+    deadline = time.monotonic() + 120
+    while process.poll() is None and time.monotonic() < deadline:
+        if any(output.parent.glob(".big_sweep.h5.*.tmp")):
+            process.send_signal(signal.SIGKILL)
+            caught = True
+            break
+        time.sleep(0.0005)
+    process.wait()
+    assert caught, "the stage finished before its temporary file was seen"
+    assert process.returncode == -signal.SIGKILL
+    assert not output.exists()
+    # the rule's own output, killed the same way through Snakemake, is remade by the next run
+    target = results / "generated" / "walk_to_run.h5"
+    snakemake(tmp_path, cmu_root, "results/walk_run/generated/walk_to_run.h5")
+    assert artifacts.read_artifact(target, "generated")
+
+
+def test_diverging_training_names_experiment_and_epoch(cmu_root, tmp_path):
+    overlay = tmp_path / "diverge.yaml"
+    overlay.write_text("experiments:\n  walk:\n    rbm: {learning_rate: 1.0e+6}\n")
+    result = snakemake(tmp_path, cmu_root, "results/walk/rbm.h5", overlays=(overlay,), check=False)
+    assert result.returncode != 0
+    log = (tmp_path / "results/logs/walk/train_rbm.log").read_text()
+    assert "error: experiment walk: RBM diverged at epoch" in log
+    assert "Traceback" not in log
+    assert not (tmp_path / "results/walk/rbm.h5").exists()
+    assert not list((tmp_path / "results/walk").glob(".*tmp"))

@@ -19,9 +19,12 @@ include: "workflow/rules/data.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/generate.smk"
 include: "workflow/rules/analyse.smk"
+include: "workflow/rules/render.smk"
 
 
 rule all:
     input:
         expand("results/{experiment}/metrics", experiment=EXPERIMENTS),
+        scenario_outputs("results/{experiment}/animations/{scenario}.gif"),
+        scenario_outputs("results/{experiment}/export/{scenario}.bvh"),
     default_target: True

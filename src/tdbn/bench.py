@@ -13,8 +13,9 @@ Measures, on the walk training data (``T`` frames of 56 normalised joint angles)
   ``gibbs_iterations`` per frame) with R = 1 and R = 100 runs;
 * ``matmul_frames_per_s_batch100_bound``: 100 times the number of
   (100, 450) @ (450, 150) products per second (the dynamic-bias product of one batched
-  frame), an upper bound for the batched generator, and
-  ``batch100_fraction_of_bound``.
+  frame; the better of BLAS's default threads and one thread), an upper bound for the
+  batched generator, and ``batch100_fraction_of_bound`` (the generator also runs
+  ``gibbs_iterations`` Gibbs alternations a frame, so it cannot reach the bound).
 
 Timings are best-of-``repeats`` wall-clock times (``time.perf_counter``).
 """
@@ -157,7 +158,14 @@ def run_benchmark(
         for _ in range(n_products):
             np.dot(a, b, out=out)
 
-    per_s = n_products / _best_time(products, repeats)
+    from threadpoolctl import threadpool_limits
+
+    per_s_default = n_products / _best_time(products, repeats)
+    with threadpool_limits(1, "blas"):
+        per_s_single = n_products / _best_time(products, repeats)
+    per_s = max(per_s_default, per_s_single)  # the machine's best
+    result["matmul_products_per_s_batch100_blas_default"] = per_s_default
+    result["matmul_products_per_s_batch100_blas_1thread"] = per_s_single
     result["matmul_products_per_s_batch100"] = per_s
     result["matmul_frames_per_s_batch100_bound"] = 100 * per_s
     result["batch100_fraction_of_bound"] = (

@@ -27,7 +27,7 @@ Conventions
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,6 +50,7 @@ __all__ = [
     "bone_segments",
     "switch_frame",
     "build_figure",
+    "figure_names",
     "make_figures",
 ]
 
@@ -380,7 +381,8 @@ FIGURES: tuple[FigureSpec, ...] = (
 
 def available(exp: Experiment) -> list[FigureSpec]:
     """The figures whose scenarios the experiment generated."""
-    return [spec for spec in FIGURES if all(s in exp.generated for s in spec.scenarios)]
+    names = figure_names(exp.generated)
+    return [spec for spec in FIGURES if spec.name in names]
 
 
 def build_figure(ctx: FigureContext, name: str) -> Figure:
@@ -388,12 +390,20 @@ def build_figure(ctx: FigureContext, name: str) -> Figure:
     return next(spec for spec in FIGURES if spec.name == name).build(ctx)
 
 
+def figure_names(scenarios: Iterable[str]) -> list[str]:
+    """The figure files (``fig5_<N>``, no suffix) an experiment with these scenarios gets,
+    e.g. for the outputs of a Snakemake rule."""
+    have = set(scenarios)
+    return [spec.name for spec in FIGURES if set(spec.scenarios) <= have]
+
+
 def _load(data: str | Path, generated: Sequence[str | Path] | None) -> Experiment:
     data = Path(data)
     if data.is_dir():
-        generated = sorted((data / "generated").glob("*.h5")) if generated is None else generated
         data = data / "data.h5"
-    return Experiment.load(data, list(generated or []))
+    if generated is None:
+        generated = sorted((data.parent / "generated").glob("*.h5"))
+    return Experiment.load(data, list(generated))
 
 
 def make_figures(
@@ -406,8 +416,9 @@ def make_figures(
 ) -> list[Path]:
     """Write every figure whose scenarios exist; return their paths in FIGURES order.
 
-    data : an experiment folder (``data.h5`` and ``generated/*.h5`` inside), the path
-        of ``data.h5`` (with ``generated`` the scenario files), or an Experiment.
+    data : an experiment folder (``data.h5`` inside) or the path of ``data.h5``, or an
+        Experiment; generated : the scenario files, by default ``generated/*.h5``
+        beside ``data.h5``.
     """
     exp = data if isinstance(data, Experiment) else _load(data, generated)
     ctx = FigureContext(exp, read_asf(asf_path), style)

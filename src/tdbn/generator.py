@@ -8,7 +8,10 @@ shifts the state into the past and decodes it to joint angles with the RBM.
 
 from __future__ import annotations
 
+from contextlib import nullcontext
+
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from tdbn.crbm import ConditionalRBM
 from tdbn.rbm import GaussianBernoulliRBM
@@ -43,6 +46,10 @@ class Generator:
         If given, angles are de-normalised, ``x * std + mean`` (degrees).
     random_state : int, numpy.random.Generator or None
         Seed of the generator used in stochastic mode.
+    blas_threads : int or None, default=1
+        BLAS threads during :meth:`run` (``None``: leave BLAS as it is). One thread
+        is the robust choice on a small shared machine: the per-frame products are
+        small, and threads that wait on a busy core cost more than they give.
 
     Notes
     -----
@@ -68,6 +75,7 @@ class Generator:
         gibbs_iterations: int = 10,
         normalizer=None,
         random_state=None,
+        blas_threads: int | None = 1,
     ):
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
@@ -77,6 +85,7 @@ class Generator:
         self.mode = mode
         self.gibbs_iterations = int(gibbs_iterations)
         self.rng = np.random.default_rng(random_state)
+        self.blas_threads = blas_threads
         A = crbm.autoregressive_
         self.order, self.n_hidden = A.shape[0], A.shape[1]
         self.n_top = crbm.weights_.shape[1]
@@ -222,8 +231,10 @@ class Generator:
         R, H = self.n_runs, self.n_hidden
         hidden = np.empty((R, n_frames, H))
         angles = np.empty((R, n_frames, self.rbm.weights_.shape[0]))
-        for t in range(n_frames):
-            control = None if control_schedule is None else control_schedule[t]
-            clamp = None if clamp_schedule is None else clamp_schedule(t)
-            hidden[:, t], angles[:, t] = self.step(control, clamp)
+        limits = nullcontext() if self.blas_threads is None else threadpool_limits(self.blas_threads, "blas")
+        with limits:
+            for t in range(n_frames):
+                control = None if control_schedule is None else control_schedule[t]
+                clamp = None if clamp_schedule is None else clamp_schedule(t)
+                hidden[:, t], angles[:, t] = self.step(control, clamp)
         return hidden, angles

@@ -352,8 +352,9 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
             raise ValueError("X contains NaN or infinity")
         for name in ("n_hidden", "batch_size", "n_epochs", "cd_k"):
             value = getattr(self, name)
-            if not isinstance(value, Integral) or value < (0 if name == "n_epochs" else 1):
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+            least = 0 if name == "n_epochs" else 1
+            if not isinstance(value, Integral) or value < least:
+                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
         for name in ("learning_rate", "momentum", "weight_decay", "max_error"):
             if not isinstance(getattr(self, name), Real):
                 raise ValueError(f"{name} must be a real number")

@@ -46,3 +46,17 @@ def generated_files(wildcards):
         f"results/{wildcards.experiment}/generated/{scenario}.h5"
         for scenario in SECTIONS[wildcards.experiment]["scenarios"]
     ]
+
+
+def skeleton_file(wildcards):
+    """The ASF of the experiment's first clip: the skeleton generated motion is drawn on."""
+    return ancient(cmu_file(SECTIONS[wildcards.experiment]["clips"][0]["asf"]))
+
+
+def scenario_outputs(pattern):
+    """``pattern`` (with {experiment} and {scenario}) for every scenario of every experiment."""
+    return [
+        pattern.format(experiment=experiment, scenario=scenario)
+        for experiment in EXPERIMENTS
+        for scenario in SECTIONS[experiment]["scenarios"]
+    ]

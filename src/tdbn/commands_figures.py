@@ -1,0 +1,43 @@
+"""CLI handler of the ``figures`` command: an experiment's artefacts -> the PNGs of chapter 5.
+
+``tdbn.cli`` registers it with ``add_figures(subparsers)``; it sets ``func`` so that
+``args.func(args)`` runs it and returns the exit status.
+
+    python -m tdbn figures --data results/<exp>/data.h5 --generated results/<exp>/generated/*.h5 \\
+        --asf <cmu_root>/subjects/02/02.asf --output results/<exp>/figures
+
+Writes ``fig5_<N>.png`` for every figure whose scenarios are among ``--generated``
+(see :data:`tdbn.figures.FIGURES`; :func:`tdbn.figures.figure_names` gives the list
+for a set of scenario names, e.g. for a Snakemake rule's outputs) and prints each path.
+Without ``--generated`` the ``generated/*.h5`` beside ``data.h5`` are used.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["add_figures", "run_figures"]
+
+
+def add_figures(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "figures",
+        help="draw the figures of chapter 5 (fig5_<N>.png) from an experiment's artefacts",
+        description="Fit a PCA on the experiment's normalised training frames and write every figure of "
+        "thesis chapter 5 whose scenarios were generated, as fig5_<N>.png in --output.",
+    )
+    p.add_argument("--data", required=True, help="the experiment's data.h5 (or its results folder)")
+    p.add_argument("--generated", nargs="*", default=None,
+                   help="generated/<scenario>.h5 files (default: generated/*.h5 beside data.h5)")
+    p.add_argument("--asf", required=True, help="the ASF skeleton the stick figures are drawn on")
+    p.add_argument("--output", required=True, help="folder of the PNG files")
+    p.set_defaults(func=run_figures)
+    return p
+
+
+def run_figures(args: argparse.Namespace) -> int:
+    from tdbn.figures import make_figures
+
+    for path in make_figures(args.data, args.asf, args.output, generated=args.generated):
+        print(path)
+    return 0

@@ -27,4 +27,5 @@ rule all:
         expand("results/{experiment}/metrics", experiment=EXPERIMENTS),
         scenario_outputs("results/{experiment}/animations/{scenario}.gif"),
         scenario_outputs("results/{experiment}/export/{scenario}.bvh"),
+        expand("results/{experiment}/sweeps/control_units.csv", experiment=SWEPT),
     default_target: True

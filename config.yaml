@@ -81,6 +81,9 @@ experiments:
     control:
       scheme: gait   # every unit of the 2nd hidden layer (crbm.hidden of them) holds g
       levels: {walk: 0.0, run: 1.0}
+    # `results/walk_run/sweeps/control_units.csv`: the model retrained with each size
+    sweeps:
+      control_units: [5, 10, 20, 50]
     scenarios:
       walk_to_run:
         start: walk

@@ -95,7 +95,18 @@ def build_parser() -> argparse.ArgumentParser:
                ("--scenario", {"required": True, "help": "scenario name in the section"}))
     _add_stage(sub, "analyse", "data.h5 + generated/*.h5 -> metrics/*.csv (--output is the folder)", data,
                ("--generated", {"nargs": "+", "required": True, "help": "generated/<scenario>.h5 files"}))
+    sweep = sub.add_parser("sweep-table", help="metrics of a control-unit sweep's variants -> one CSV table")
+    sweep.add_argument("--metrics", nargs="+", required=True, help="results/<experiment>_units<K>/metrics folders")
+    sweep.add_argument("--output", required=True)
+    sweep.set_defaults(func=_run_sweep_table)
     return parser
+
+
+def _run_sweep_table(args: argparse.Namespace) -> int:
+    from tdbn import stages
+
+    stages.sweep_table(args.metrics, args.output)
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -82,3 +82,25 @@ def canonical_json(value: Any) -> str:
 
 def config_sha256(section: dict[str, Any]) -> str:
     return hashlib.sha256(canonical_json(section).encode("utf-8")).hexdigest()
+
+
+# The scenarios a control-unit sweep variant generates: what its table reports.
+SWEEP_SCENARIOS = ("walk_to_run", "run_to_walk", "ramp_up", "ramp_down")
+
+
+def control_unit_variants(section: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The experiment re-run with each size of the 2nd hidden layer in ``sweeps.control_units``.
+
+    Each variant is a full section named ``<experiment>_units<K>`` with ``crbm.hidden = K``
+    and only the switch and ramp scenarios, so the sweep's table can compare transition
+    time and hysteresis width across K.
+    """
+    variants = {}
+    for units in section.get("sweeps", {}).get("control_units", []):
+        variant = copy.deepcopy(section)
+        variant.pop("sweeps")
+        variant["experiment"] = f"{section['experiment']}_units{units}"
+        variant["crbm"]["hidden"] = units
+        variant["scenarios"] = {k: v for k, v in section["scenarios"].items() if k in SWEEP_SCENARIOS}
+        variants[variant["experiment"]] = variant
+    return variants

@@ -154,8 +154,6 @@ class Style:
             "axes.spines.right": False,
             # determinism, as matplotlib.testing.setup() does it
             "text.hinting": "none",
-            "text.hinting_factor": 1,
-            "text.kerning_factor": 0,
             "svg.hashsalt": "tdbn",
             "path.simplify": False,
             "image.resample": False,

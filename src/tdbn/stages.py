@@ -216,6 +216,33 @@ def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: lis
     return output_dir
 
 
+SWEEP_METRICS = ("walk_to_run_transition_frames", "run_to_walk_transition_frames",
+                 "walk_to_run_max_step_over_training", "run_to_walk_max_step_over_training",
+                 "ramp_up_switch_level", "ramp_down_switch_level", "hysteresis_width")
+
+
+def sweep_table(metrics_dirs: list[str | Path], output: str | Path) -> Path:
+    """One row per variant of a control-unit sweep: its units and the switch and hysteresis metrics."""
+    import pandas as pd
+
+    rows = []
+    for directory in metrics_dirs:
+        directory = Path(directory)
+        name = directory.parent.name
+        summary = pd.read_csv(directory / "summary.csv").set_index("metric")["value"]
+        units = int(name.rsplit("_units", 1)[1])
+        rows.append({"variant": name, "control_units": units,
+                     **{metric: summary.get(metric, float("nan")) for metric in SWEEP_METRICS}})
+    table = pd.DataFrame(rows).sort_values("control_units")
+    log(table.to_string(index=False))
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    tmp = output.with_name(f".{output.name}.{os.getpid()}.tmp")
+    table.to_csv(tmp, index=False, float_format="%.6g")
+    os.replace(tmp, output)
+    return output
+
+
 def run(args: argparse.Namespace) -> int:
     """Dispatch ``python -m tdbn <stage>``."""
     if args.stage == "preprocess":

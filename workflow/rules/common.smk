@@ -4,7 +4,7 @@ import json
 import os
 
 from tdbn.cmu import file_url, pinned_checksums, resolve_root
-from tdbn.config import canonical_json, experiment_section
+from tdbn.config import canonical_json, control_unit_variants, experiment_section
 
 EXPERIMENTS = list(config["experiments"])
 
@@ -15,6 +15,12 @@ CMU_ROOT = str(
 CMU_URL = config.get("cmu_url", "http://mocap.cs.cmu.edu")
 
 SECTIONS = {name: experiment_section(config, name) for name in EXPERIMENTS}
+
+# Ablations: each experiment's `sweeps.control_units` become experiments of their own.
+UNIT_VARIANTS = {name: control_unit_variants(SECTIONS[name]) for name in EXPERIMENTS}
+for _variants in UNIT_VARIANTS.values():
+    SECTIONS.update(_variants)
+SWEPT = [name for name in EXPERIMENTS if UNIT_VARIANTS[name]]
 
 # Every CMU file any experiment reads, with its pinned SHA-256.
 CHECKSUMS = {}
@@ -60,3 +66,7 @@ def scenario_outputs(pattern):
         for experiment in EXPERIMENTS
         for scenario in SECTIONS[experiment]["scenarios"]
     ]
+
+
+def unit_variant_metrics(wildcards):
+    return [f"results/{variant}/metrics" for variant in UNIT_VARIANTS[wildcards.experiment]]

@@ -120,6 +120,9 @@ def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, A
     clip_names = [clip["name"] for clip in section["clips"]]
     start = spec.get("start", clip_names[0])
     mode = spec.get("mode", section["generate"]["mode"])
+    for clip in [start, *spec.get("sweep", {}).get("starts", [])]:
+        if clip not in clip_names:
+            raise ScenarioError(f"scenario {name}: start clip {clip!r} is not one of {clip_names}")
     if "sweep" in spec:
         grid = spec["sweep"]["levels"]
         if control["scheme"] != "gait":
@@ -148,9 +151,6 @@ def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, A
         level = np.repeat(level1[None], runs, axis=0)
         motion = np.repeat(motion1[None], runs, axis=0)
         start_clips = [start] * runs
-    for clip in set(start_clips):
-        if clip not in clip_names:
-            raise ScenarioError(f"scenario {name}: start clip {clip!r} is not one of {clip_names}")
     if "replay" in spec:
         if spec["replay"]["part"] not in PARTS:
             raise ScenarioError(f"scenario {name}: unknown part {spec['replay']['part']!r}")

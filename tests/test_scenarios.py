@@ -1,0 +1,103 @@
+"""Scenario compilation: the control schedules the generator is driven by."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdbn.config import control_unit_variants, experiment_section, load_config
+from tdbn.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed, segment_starts
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_config(REPO / "config.yaml")
+
+
+def test_walk_scenarios_have_the_contract_lengths(config):
+    section = experiment_section(config, "walk")
+    long_run = compile_scenario("walk_long", section["scenarios"]["walk_long"], section)
+    assert (long_run.runs, long_run.n_frames) == (1, 60 * 40)
+    perturbed = compile_scenario("perturbed", section["scenarios"]["perturbed"], section)
+    assert (perturbed.runs, perturbed.n_frames) == (100, 80)
+    assert perturbed.control.shape == (100, 80, 0)
+    shift = compile_scenario("left_leg_shift", section["scenarios"]["left_leg_shift"], section)
+    assert shift.n_frames == 400 and shift.spec["replay"]["from_frame"] == 100
+
+
+def test_abrupt_switch_schedule(config):
+    section = experiment_section(config, "walk_run")
+    spec = section["scenarios"]["walk_to_run"]
+    scenario = compile_scenario("walk_to_run", spec, section)
+    assert scenario.n_frames == 400 and segment_starts(spec, 40) == [0, 120]
+    np.testing.assert_array_equal(scenario.level[0, :120], 0.0)
+    np.testing.assert_array_equal(scenario.level[0, 120:], 1.0)
+    assert scenario.control.shape == (1, 400, 20)
+    np.testing.assert_array_equal(scenario.control[0], np.repeat(scenario.level[0][:, None], 20, axis=1))
+    assert list(scenario.motion[0, [0, 119, 120, 399]]) == ["walk", "walk", "run", "run"]
+
+
+def test_ramp_moves_linearly_between_steady_stretches(config):
+    section = experiment_section(config, "walk_run")
+    scenario = compile_scenario("ramp_down", section["scenarios"]["ramp_down"], section)
+    level = scenario.level[0]
+    np.testing.assert_array_equal(level[:80], 1.0)
+    np.testing.assert_allclose(level[80:280], 1 - np.arange(1, 201) / 200)
+    np.testing.assert_array_equal(level[280:], 0.0)
+    assert np.all(np.diff(level[80:280]) < 0)
+
+
+def test_sweep_runs_every_level_from_every_start(config):
+    section = experiment_section(config, "walk_run")
+    scenario = compile_scenario("bifurcation_sweep", section["scenarios"]["bifurcation_sweep"], section)
+    assert scenario.runs == 42 and scenario.start_clips[:4] == ["walk", "run", "walk", "run"]
+    np.testing.assert_allclose(scenario.level[::2, 0], np.linspace(0, 1, 21))
+    assert np.all(scenario.level == scenario.level[:, :1])
+
+
+def test_one_hot_schedule_of_the_bend(config):
+    section = experiment_section(config, "three_motions")
+    scenario = compile_scenario("bend_interrupted_mid", section["scenarios"]["bend_interrupted_mid"], section)
+    starts = segment_starts(section["scenarios"]["bend_interrupted_mid"], 40)
+    assert starts == [0, 120, 156]
+    block = {name: np.repeat(np.eye(3)[i], 7) for i, name in enumerate(["walk", "bend", "run"])}
+    np.testing.assert_array_equal(scenario.control[0, 0], block["walk"])
+    np.testing.assert_array_equal(scenario.control[0, 120], block["bend"])
+    np.testing.assert_array_equal(scenario.control[0, 156], block["run"])
+    assert np.isnan(scenario.level).all()
+
+
+def test_bad_scenarios_are_clear_errors(config):
+    section = experiment_section(config, "walk_run")
+    with pytest.raises(ScenarioError, match="segment 0.*bend"):
+        compile_scenario("x", {"schedule": [{"hold": "bend", "seconds": 1}]}, section)
+    with pytest.raises(ScenarioError, match="start clip 'jog'"):
+        compile_scenario("x", {"start": "jog", "seconds": 1}, section)
+    walk = experiment_section(config, "walk")
+    with pytest.raises(ScenarioError, match="no control"):
+        compile_scenario("x", {"schedule": [{"hold": "walk", "seconds": 1}]}, walk)
+
+
+def test_initial_past_is_the_start_clip_newest_first_and_noise_is_seeded(config):
+    section = experiment_section(config, "walk_run")
+    scenario = compile_scenario("run_to_walk", section["scenarios"]["run_to_walk"], section)
+    hidden = np.random.default_rng(0).random((173, 150))
+    clip_index = np.r_[np.zeros(115, int), np.ones(58, int)]
+    past = initial_past(hidden, clip_index, ["walk", "run"], scenario, 3, np.random.default_rng(1))
+    np.testing.assert_array_equal(past[0], hidden[[117, 116, 115]])
+    noisy = compile_scenario("p", {"runs": 5, "seconds": 1, "initial_noise": 2.0, "start": "walk"}, section)
+    a = initial_past(hidden, clip_index, ["walk", "run"], noisy, 3, np.random.default_rng(scenario_seed(0, "p")))
+    b = initial_past(hidden, clip_index, ["walk", "run"], noisy, 3, np.random.default_rng(scenario_seed(0, "p")))
+    np.testing.assert_array_equal(a, b)
+    assert a.min() >= 0 and a.max() <= 1 and not np.allclose(a[0], a[1])
+
+
+def test_control_unit_variants(config):
+    variants = control_unit_variants(experiment_section(config, "walk_run"))
+    assert list(variants) == ["walk_run_units5", "walk_run_units10", "walk_run_units20", "walk_run_units50"]
+    assert variants["walk_run_units50"]["crbm"]["hidden"] == 50
+    assert set(variants["walk_run_units5"]["scenarios"]) == {"walk_to_run", "run_to_walk", "ramp_up", "ramp_down"}

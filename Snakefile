@@ -20,10 +20,12 @@ include: "workflow/rules/train.smk"
 include: "workflow/rules/generate.smk"
 include: "workflow/rules/analyse.smk"
 include: "workflow/rules/render.smk"
+include: "workflow/rules/report.smk"
 
 
 rule all:
     input:
+        figure_outputs(),
         expand("results/{experiment}/metrics", experiment=EXPERIMENTS),
         scenario_outputs("results/{experiment}/animations/{scenario}.gif"),
         scenario_outputs("results/{experiment}/export/{scenario}.bvh"),

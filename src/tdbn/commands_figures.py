@@ -31,6 +31,7 @@ def add_figures(subparsers) -> argparse.ArgumentParser:
                    help="generated/<scenario>.h5 files (default: generated/*.h5 beside data.h5)")
     p.add_argument("--asf", required=True, help="the ASF skeleton the stick figures are drawn on")
     p.add_argument("--output", required=True, help="folder of the PNG files")
+    p.add_argument("--only", nargs="+", metavar="NAME", help="draw only these figures (e.g. fig5_2)")
     p.set_defaults(func=run_figures)
     return p
 
@@ -38,6 +39,6 @@ def add_figures(subparsers) -> argparse.ArgumentParser:
 def run_figures(args: argparse.Namespace) -> int:
     from tdbn.figures import make_figures
 
-    for path in make_figures(args.data, args.asf, args.output, generated=args.generated):
+    for path in make_figures(args.data, args.asf, args.output, generated=args.generated, only=args.only):
         print(path)
     return 0

@@ -226,7 +226,7 @@ def figure_5_4(ctx: FigureContext) -> Figure:
     frames = np.arange(angles.shape[0])
     return plots.femur_figure(
         frames, angles[:, ctx.exp.channel("lfemur.rx")], angles[:, ctx.exp.channel("rfemur.rx")], shift,
-        style=ctx.style,
+        xlabel=f"frame ({ctx.exp.fps:g} fps)", style=ctx.style,
         title="Thesis figure 5.4: femur angles of both legs; after the left leg is shifted, the right leg "
               "re-synchronises with it")
 
@@ -241,6 +241,7 @@ def figure_5_5(ctx: FigureContext) -> Figure:
                     level=True, marks={switch: f"g switched to {target} (frame {switch})"})
     return plots.film_strip_figure(
         [row], ctx.segments, spacing=ctx.spacing(), style=ctx.style, level_label="g",
+        frame_label=f"frame ({ctx.exp.fps:g} fps)",
         title="Thesis figure 5.5: gait transition from walking to running after an abrupt change of the "
               "gait parameter g (below)")
 
@@ -412,9 +413,11 @@ def make_figures(
     output_dir: str | Path,
     generated: Sequence[str | Path] | None = None,
     *,
+    only: Sequence[str] | None = None,
     style: plots.Style = plots.STYLE,
 ) -> list[Path]:
-    """Write every figure whose scenarios exist; return their paths in FIGURES order.
+    """Write every figure whose scenarios exist (or those of them named in ``only``);
+    return their paths in FIGURES order.
 
     data : an experiment folder (``data.h5`` inside) or the path of ``data.h5``, or an
         Experiment; generated : the scenario files, by default ``generated/*.h5``
@@ -424,7 +427,13 @@ def make_figures(
     ctx = FigureContext(exp, read_asf(asf_path), style)
     output_dir = Path(output_dir)
     written = []
-    for spec in available(exp):
+    specs = available(exp)
+    if only is not None:
+        missing = set(only) - {spec.name for spec in specs}
+        if missing:
+            raise ValueError(f"no figure {', '.join(sorted(missing))} for the scenarios generated")
+        specs = [spec for spec in specs if spec.name in only]
+    for spec in specs:
         fig = spec.build(ctx)
         written.append(plots.save_figure(fig, output_dir / f"{spec.name}.png", style))
     return written

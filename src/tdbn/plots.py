@@ -244,6 +244,7 @@ def film_strip_figure(
     tick_every: int = 10,
     band_legend: Mapping[str, str] | None = None,
     level_label: str = "g",
+    frame_label: str = "frame",
     style: Style = STYLE,
 ) -> Figure:
     """Stick figures of generated motion, each frame ``spacing`` to the right of the
@@ -254,10 +255,10 @@ def film_strip_figure(
     band_legend : colour name -> legend text of the band colours.
     """
     with style_context(style):
-        return _film_strip(rows, segments, title, spacing, tick_every, band_legend, level_label, style)
+        return _film_strip(rows, segments, title, spacing, tick_every, band_legend, level_label, frame_label, style)
 
 
-def _film_strip(rows, segments, title, spacing, tick_every, band_legend, level_label, style):
+def _film_strip(rows, segments, title, spacing, tick_every, band_legend, level_label, frame_label, style):
     pieces = [np.asarray(r.xy, dtype=float) for r in rows]
     x_of = [np.arange(len(r.frames)) * spacing for r in rows]
     height = max(float(np.nanmax(p[..., 1])) for p in pieces)
@@ -273,7 +274,7 @@ def _film_strip(rows, segments, title, spacing, tick_every, band_legend, level_l
     left, right = 0.3, 0.2
     axes_w = width - left - right
     strip_h = axes_w * (ymax - ymin) / (xmax - xmin)
-    row_title, ticks, level_h, level_gap = 0.28, 0.26, 0.75, 0.1
+    row_title, ticks, level_h, level_gap = 0.28, 0.26, 0.75, 0.4  # level_gap: its ticks and label
     top = 0.25 + 0.2 * (title.count("\n") + 1)
     bottom = 0.34 if (band_legend or segments) else 0.12
     blocks = [row_title + strip_h + ticks + ((level_h + level_gap) if r.level is not None else 0.0) for r in rows]
@@ -284,7 +285,7 @@ def _film_strip(rows, segments, title, spacing, tick_every, band_legend, level_l
     y = total - top
     present = {g for _, _, g in segments}
     groups = [g for g in _GROUP_ORDER if g in present] + sorted(present - set(_GROUP_ORDER))
-    for row, xy, offsets, block in zip(rows, pieces, x_of, blocks):
+    for row, xy, offsets in zip(rows, pieces, x_of):
         y -= row_title + strip_h
         ax = fig.add_axes([left / width, y / total, axes_w / width, strip_h / total])
         ax.set_xlim(xmin, xmax)
@@ -332,7 +333,7 @@ def _film_strip(rows, segments, title, spacing, tick_every, band_legend, level_l
             lax.set_ylabel(level_label, rotation=0, ha="right", va="center", labelpad=2)
             lax.set_xticks(offsets[tick_k], [str(int(f)) for f in frames[tick_k]])
             lax.tick_params(axis="x", length=2, pad=1)
-            lax.set_xlabel("frame (40 fps)", labelpad=1)
+            lax.set_xlabel(frame_label, labelpad=1)
             y -= level_gap
     handles = [Line2D([], [], color=style.color(g), lw=style.lw(1.5), label=_GROUP_TEXT.get(g, g)) for g in groups]
     for name, text in (band_legend or {}).items():
@@ -489,6 +490,7 @@ def femur_figure(
     *,
     title: str,
     ylabel: str = "femur flexion rx (degrees)",
+    xlabel: str = "frame",
     labels: tuple[str, str] = ("left femur (lfemur.rx)", "right femur (rfemur.rx)"),
     style: Style = STYLE,
 ) -> Figure:
@@ -503,7 +505,7 @@ def femur_figure(
         ax.axvline(shift_frame, color=style.color("mark"), lw=style.lw(1.0), ls=(0, (4, 3)),
                    label=f"left leg shifted half a cycle (frame {shift_frame})")
         ax.set_xlim(float(frames[0]), float(frames[-1]))
-        ax.set_xlabel("frame (40 fps)")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         fig.legend(loc="outside lower center", ncol=3)
         return fig

@@ -4,6 +4,7 @@ import json
 import os
 
 from tdbn.cmu import file_url, pinned_checksums, resolve_root
+from tdbn.figures import figure_names
 from tdbn.config import canonical_json, control_unit_variants, experiment_section
 
 EXPERIMENTS = list(config["experiments"])
@@ -70,3 +71,12 @@ def scenario_outputs(pattern):
 
 def unit_variant_metrics(wildcards):
     return [f"results/{variant}/metrics" for variant in UNIT_VARIANTS[wildcards.experiment]]
+
+
+def figure_outputs():
+    """Every figure of every experiment: those its scenarios make."""
+    return [
+        f"results/{experiment}/figures/{figure}.png"
+        for experiment in EXPERIMENTS
+        for figure in figure_names(SECTIONS[experiment]["scenarios"])
+    ]

@@ -111,11 +111,12 @@ class Browser:
         from_child_r, from_child_w = (_high_fd(fd) for fd in os.pipe())
         args = [*FLAGS, *extra_flags, f"--user-data-dir={self.profile}", "--remote-debugging-pipe",
                 "about:blank"]
-        # Chromium reads fd 3 and writes fd 4: let the shell put the pipe ends there.
+        # Chromium reads fd 3 and writes fd 4: let the shell put the pipe ends there
+        # (bash: dash takes single-digit descriptors only).
         script = f'exec "$0" "$@" 3<&{to_child_r} 4>&{from_child_w} {to_child_r}<&- {from_child_w}>&-'
         self._stderr = open(self.stderr_path, "wb")
         self.process = subprocess.Popen(
-            ["/bin/sh", "-c", script, self.binary, *args],
+            [shutil.which("bash") or "/bin/bash", "-c", script, self.binary, *args],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=self._stderr,
             pass_fds=(to_child_r, from_child_w), start_new_session=True,
         )
@@ -127,9 +128,10 @@ class Browser:
         self._reader.start()
         try:
             self.version = self.send("Browser.getVersion")
-        except BrowserError:
+        except BrowserError as exc:
+            log = self.stderr_path.read_text(errors="replace")[-2000:] if self.stderr_path.is_file() else ""
             self.close()
-            raise
+            raise BrowserError(f"{exc}\n{self.binary} said:\n{log}") from exc
 
     # ------------------------------------------------------------------ protocol
     def _read_loop(self) -> None:

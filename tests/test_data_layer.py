@@ -92,7 +92,7 @@ def test_missing_file_offline_names_file_url_and_place(tmp_path):
         cmu.fetch(tmp_path / "subjects" / "02" / "02_01.amc", url, "0" * 64, timeout=2)
     message = str(info.value)
     assert "02_01.amc" in message and url in message and "put it at" in message
-    assert not any(tmp_path.rglob("*.amc")) and not any(tmp_path.rglob(".*download"))
+    assert not [p for p in tmp_path.rglob("*") if p.is_file()]
 
 
 def test_require_names_the_url(tmp_path):

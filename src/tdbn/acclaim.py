@@ -23,12 +23,13 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
 
 import numpy as np
+
+from tdbn.files import atomic_write_bytes
 
 __all__ = [
     "AcclaimError",
@@ -822,25 +823,8 @@ def write_amc(path: str | os.PathLike, motion_or_values: Motion | Mapping[str, n
         lines.extend(f"{name} {text_rows[name][f]}" if text_rows[name][f] else name for name in bones)
         parts.append(newline.join(lines))
         parts.append(newline)
-    _atomic_write_bytes(path, "".join(parts).encode("utf-8"))
+    atomic_write_bytes(path, "".join(parts).encode("utf-8"))
     return path
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 # --------------------------------------------------------------------------- helpers

@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -46,7 +45,8 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from tdbn.acclaim import ROOT, Skeleton, values_from_angles
-from tdbn.export import RootPose, held_root, readable
+from tdbn.export import RootPose, held_root
+from tdbn.files import atomic_output
 from tdbn.kinematics import forward_kinematics
 
 __all__ = ["animate", "frame_durations", "grid_shape", "choose_runs", "control_labels_from_generated", "render_frames"]
@@ -293,19 +293,7 @@ def animate(path: str | os.PathLike, skeleton: Skeleton, channels: Sequence[str]
                            stride=stride, max_frames=max_frames, runs=runs, max_panels=max_panels,
                            panel_size=panel_size, view=view)
     durations = frame_durations(len(images), fps, stride)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_output(path) as tmp:
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations,
                        loop=0, optimize=False)
-        readable(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    return Path(path)

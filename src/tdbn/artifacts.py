@@ -23,7 +23,6 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
-import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +33,7 @@ import numpy as np
 
 from tdbn import __version__
 from tdbn.config import config_sha256
+from tdbn.files import atomic_output
 
 SCHEMA_VERSION = 1
 
@@ -133,8 +133,6 @@ def write_artifact(
     attributes (dicts and lists are stored as JSON text).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     root_attrs: dict[str, Any] = {
         "stage": stage,
         "schema_version": SCHEMA_VERSION,
@@ -145,19 +143,12 @@ def write_artifact(
     }
     for key, value in (attrs or {}).items():
         root_attrs[key] = json.dumps(value, sort_keys=True) if isinstance(value, (dict, list)) else value
-    try:
-        # track_order keeps datasets in the order written, so `inspect` reads naturally.
-        with h5py.File(tmp, "w", track_order=True) as handle:
-            for key, value in root_attrs.items():
-                handle.attrs[key] = value
-            for name, value in datasets.items():
-                handle.create_dataset(name, data=_to_hdf5(value))
-            handle.flush()
-            os.fsync(handle.id.get_vfd_handle())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    # track_order keeps datasets in the order written, so `inspect` reads naturally.
+    with atomic_output(path) as tmp, h5py.File(tmp, "w", track_order=True) as handle:
+        for key, value in root_attrs.items():
+            handle.attrs[key] = value
+        for name, value in datasets.items():
+            handle.create_dataset(name, data=_to_hdf5(value))
     return path
 
 

@@ -10,21 +10,11 @@ diverging training run) are printed as one ``error:`` line, exit status 1.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 
 from tdbn import __version__
-
-
-def _section(text: str) -> dict:
-    try:
-        section = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise argparse.ArgumentTypeError(f"--section is not JSON: {exc}") from exc
-    if not isinstance(section, dict):
-        raise argparse.ArgumentTypeError("--section must be a JSON object")
-    return section
+from tdbn.config import section_argument
 
 
 def _run_inspect(args: argparse.Namespace) -> int:
@@ -53,7 +43,7 @@ def _run_stage(args: argparse.Namespace) -> int:
 
 def _add_stage(sub, name: str, help_text: str, *options: tuple[str, dict]) -> argparse.ArgumentParser:
     parser = sub.add_parser(name, help=help_text)
-    parser.add_argument("--section", type=_section, required=True, help="the experiment's config section (JSON)")
+    parser.add_argument("--section", type=section_argument, required=True, help="the experiment's config section (JSON)")
     parser.add_argument("--output", required=True, help="artefact to write")
     for flag, kwargs in options:
         parser.add_argument(flag, **kwargs)

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from tdbn.artifacts import sha256_file
+from tdbn.files import atomic_output
 
 ENV_ROOT = "TDBN_CMU_ROOT"
 DEFAULT_URL = "http://mocap.cs.cmu.edu"
@@ -93,9 +94,7 @@ def fetch(path: str | Path, url: str, expected: str, timeout: float = 60.0) -> P
     if path.is_file():
         verify(path, expected)
         return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.download")
-    try:
+    with atomic_output(path) as tmp:
         try:
             with urllib.request.urlopen(url, timeout=timeout) as response, open(tmp, "wb") as out:
                 while chunk := response.read(1 << 20):
@@ -107,8 +106,4 @@ def fetch(path: str | Path, url: str, expected: str, timeout: float = 60.0) -> P
                 "(or the config key cmu_root) at a folder that holds the database's subjects/ tree."
             ) from exc
         verify(tmp, expected, name=path)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path

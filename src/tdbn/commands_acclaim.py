@@ -13,12 +13,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from tdbn.acclaim import AcclaimError, read_amc, read_asf
+from tdbn.files import atomic_output
 from tdbn.kinematics import forward_kinematics
 
 __all__ = ["add_validate", "run_validate", "add_positions", "run_positions"]
@@ -98,22 +98,10 @@ def write_positions_h5(path: str | os.PathLike, names: list[str], positions_tj3:
     """Write ``positions`` (T,J,3) float64 and ``joints`` (J,) UTF-8, atomically."""
     import h5py  # only this command needs it
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as h5:
-            h5.attrs["stage"] = "positions"
-            for key, value in attrs.items():
-                h5.attrs[key] = value
-            h5.create_dataset("positions", data=np.asarray(positions_tj3, dtype=np.float64))
-            h5.create_dataset("joints", data=np.array(names, dtype=object), dtype=h5py.string_dtype("utf-8"))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    with atomic_output(path) as tmp, h5py.File(tmp, "w") as h5:
+        h5.attrs["stage"] = "positions"
+        for key, value in attrs.items():
+            h5.attrs[key] = value
+        h5.create_dataset("positions", data=np.asarray(positions_tj3, dtype=np.float64))
+        h5.create_dataset("joints", data=np.array(names, dtype=object), dtype=h5py.string_dtype("utf-8"))
+    return Path(path)

@@ -30,19 +30,10 @@ import numpy as np
 
 from tdbn.acclaim import read_amc, read_asf
 from tdbn.artifacts import ArtifactError, read_artifact
+from tdbn.config import section_argument
 from tdbn.export import RootPose, export_amc, export_bvh, root_pose_from_clips, root_pose_from_motions
 
 __all__ = ["add_export", "run_export", "add_animate", "run_animate"]
-
-
-def _json_object(text: str) -> dict:
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise argparse.ArgumentTypeError(f"--section is not JSON: {exc}") from exc
-    if not isinstance(value, dict):
-        raise argparse.ArgumentTypeError("--section must be a JSON object")
-    return value
 
 
 def _add_sources(p: argparse.ArgumentParser) -> None:
@@ -52,7 +43,7 @@ def _add_sources(p: argparse.ArgumentParser) -> None:
     p.add_argument("--asf", help="the experiment's ASF skeleton (with --generated)")
     p.add_argument("--fps", type=float, default=120.0, help="frame rate of a converted AMC (default 120)")
     root = p.add_argument_group("root of generated motion (held still; see tdbn.export)")
-    root.add_argument("--section", type=_json_object, help="the experiment's config section (JSON): its clips")
+    root.add_argument("--section", type=section_argument, help="the experiment's config section (JSON): its clips")
     root.add_argument("--root", help="CMU root holding the section's clips (default $TDBN_CMU_ROOT, the config's)")
     root.add_argument("--root-height", type=float, help="hold the root at this TY")
     root.add_argument("--root-rotation", type=float, nargs=3, metavar=("RX", "RY", "RZ"),

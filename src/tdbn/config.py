@@ -75,6 +75,19 @@ def experiment_section(config: dict[str, Any], experiment: str) -> dict[str, Any
     return section
 
 
+def section_argument(text: str) -> dict[str, Any]:
+    """argparse type of ``--section``: an experiment's section as a JSON object."""
+    import argparse
+
+    try:
+        section = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"--section is not JSON: {exc}") from exc
+    if not isinstance(section, dict):
+        raise argparse.ArgumentTypeError("--section must be a JSON object")
+    return section
+
+
 def canonical_json(value: Any) -> str:
     """JSON with sorted keys and no spaces: the same settings always give the same text."""
     return json.dumps(value, sort_keys=True, separators=(",", ":"))

@@ -52,7 +52,6 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from tdbn.acclaim import ROOT, AcclaimError, Motion, Skeleton, read_amc, read_asf, values_from_angles, write_amc
+from tdbn.files import atomic_output, atomic_write_bytes
 from tdbn.kinematics import euler_matrices
 
 __all__ = [
@@ -168,48 +168,9 @@ def held_root(skeleton: Skeleton, n_frames: int, pose: RootPose | None) -> np.nd
 # --------------------------------------------------------------------------- AMC
 
 
-def readable(path: str | os.PathLike) -> None:
-    """Give a file made by ``mkstemp`` (mode 0600) the usual mode, 0666 less the umask."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Write ``data`` to a temporary file beside ``path``, then rename it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        readable(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
-
-
-def _atomic_copy(source: Path, target: Path) -> None:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    try:
+def _copy(source: Path, target: Path) -> None:
+    with atomic_output(target) as tmp:
         shutil.copyfile(source, tmp)
-        readable(tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def export_amc(path: str | os.PathLike, skeleton: Skeleton, asf_path: str | os.PathLike, channels: Sequence[str],
@@ -235,13 +196,12 @@ def export_amc(path: str | os.PathLike, skeleton: Skeleton, asf_path: str | os.P
     if copy_asf:
         asf_target = path.with_suffix(".asf")
         if Path(asf_path).resolve() != asf_target.resolve():
-            _atomic_copy(Path(asf_path), asf_target)
+            _copy(Path(asf_path), asf_target)
         header = asf_target.name
     else:
         asf_target = Path(asf_path)
         header = str(asf_path)
     write_amc(path, values, skeleton, asf_path=header)
-    readable(path)  # write_amc's temporary file is 0600
     return path, asf_target
 
 

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -37,6 +36,8 @@ from types import MappingProxyType
 import matplotlib
 import matplotlib.style
 import numpy as np
+
+from tdbn.files import atomic_write_bytes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
@@ -193,20 +194,7 @@ def render_png(fig: Figure, style: Style | None = None) -> bytes:
 def save_figure(fig: Figure, path: str | Path, style: Style | None = None) -> Path:
     """Write a figure as PNG atomically: a temporary file beside ``path``, then
     ``os.replace``; a failed render leaves nothing at ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = render_png(fig, style)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return atomic_write_bytes(path, render_png(fig, style))
 
 
 # ----------------------------------------------------------------------------

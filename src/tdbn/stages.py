@@ -20,6 +20,7 @@ import numpy as np
 from tdbn import analysis, artifacts
 from tdbn.crbm import ConditionalRBM
 from tdbn.dataset import PARTS, build_dataset
+from tdbn.files import atomic_output
 from tdbn.generator import Generator
 from tdbn.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask
 from tdbn.scenarios import compile_scenario, initial_past, scenario_seed
@@ -235,12 +236,9 @@ def sweep_table(metrics_dirs: list[str | Path], output: str | Path) -> Path:
                      **{metric: summary.get(metric, float("nan")) for metric in SWEEP_METRICS}})
     table = pd.DataFrame(rows).sort_values("control_units")
     log(table.to_string(index=False))
-    output = Path(output)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    tmp = output.with_name(f".{output.name}.{os.getpid()}.tmp")
-    table.to_csv(tmp, index=False, float_format="%.6g")
-    os.replace(tmp, output)
-    return output
+    with atomic_output(output) as tmp:
+        table.to_csv(tmp, index=False, float_format="%.6g")
+    return Path(output)
 
 
 def run(args: argparse.Namespace) -> int:

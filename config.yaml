@@ -81,9 +81,18 @@ experiments:
     control:
       scheme: gait   # every unit of the 2nd hidden layer (crbm.hidden of them) holds g
       levels: {walk: 0.0, run: 1.0}
+    # One control unit, trained harder than the walk's CRBM: the size of the control
+    # layer is a gain on the gait parameter. 20 units (the thesis's count) switch in one
+    # leap (a frame-to-frame change 1.5x the largest in training) with almost no
+    # hysteresis; 1 unit switches smoothly in under 0.5 s with a wide hysteresis and a
+    # bistable range. The sweep below measures it (see the issue notes for the numbers).
+    crbm:
+      hidden: 1
+      learning_rate: 0.003
+      epochs: 300
     # `results/walk_run/sweeps/control_units.csv`: the model retrained with each size
     sweeps:
-      control_units: [5, 10, 20, 50]
+      control_units: [1, 2, 5, 10, 20, 50]
     scenarios:
       walk_to_run:
         start: walk

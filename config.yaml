@@ -34,7 +34,10 @@ defaults:
     cd_k: 1
   generate:
     mode: mean_field
-    gibbs_iterations: 10
+    # Gibbs alternations per frame when the top layer is free (the walk experiment).
+    # 1 and 10 give the same walk metrics to 4 digits (the free top units' weights
+    # stay small), and 1 is ten times cheaper.
+    gibbs_iterations: 1
 
 experiments:
   walk:
@@ -160,8 +163,15 @@ experiments:
     control:
       scheme: one_hot   # crbm.hidden units in one equal block per motion
       motions: [walk, bend, run]
+    # One unit per motion (a weak control, as for walk_run), a six-frame history and a
+    # CRBM trained much harder: the bend is a slow non-rhythmic motion the default
+    # training leaves as a still pose; see the issue notes for what was tried.
     crbm:
-      hidden: 21
+      hidden: 3
+      order: 6
+      learning_rate: 0.01
+      epochs: 600
+      cd_k: 5
     scenarios:
       bend_complete:
         start: walk
@@ -173,13 +183,13 @@ experiments:
         start: walk
         schedule:
           - {hold: walk, seconds: 3}
-          - {hold: bend, seconds: 0.9}
+          - {hold: bend, seconds: 0.25}
           - {hold: run, seconds: 4}
       bend_interrupted_early:
         start: walk
         schedule:
           - {hold: walk, seconds: 3}
-          - {hold: bend, seconds: 0.4}
+          - {hold: bend, seconds: 0.1}
           - {hold: run, seconds: 4}
       # the bend control held: the bend has an ending, so a fixed point, not a cycle
       bend_hold:

@@ -291,11 +291,11 @@ def _run(argv):
         commands_export.add_export(sub)
         commands_export.add_animate(sub)
         args = parser.parse_args(argv)
-        from tdbn.errors import USER_ERRORS
+        from tdbn.errors import user_errors
 
         try:
             return int(args.func(args) or 0)
-        except USER_ERRORS as exc:
+        except user_errors() as exc:
             print(f"error: {exc}")
             return 1
     return cli.main(argv)

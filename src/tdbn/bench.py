@@ -178,7 +178,7 @@ def run_benchmark(
     return result
 
 
-def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None) -> dict:
+def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None, gibbs_iterations: int = 1) -> dict:
     """Print progress lines, then the results (one JSON object, last, if ``json_output``).
 
     ``walk`` is ``(normalized (T, 56), part (56,))``, a callable returning it, or
@@ -195,7 +195,7 @@ def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None) ->
         say("loading the walk data")
         walk = walk()
     frames, part = walk
-    result = run_benchmark(frames, part, repeats=repeats, progress=say)
+    result = run_benchmark(frames, part, repeats=repeats, progress=say, gibbs_iterations=gibbs_iterations)
     if json_output:
         print(json.dumps(result, sort_keys=True), file=stream, flush=True)
     else:

@@ -86,11 +86,28 @@ def build_parser() -> argparse.ArgumentParser:
                ("--scenario", {"required": True, "help": "scenario name in the section"}))
     _add_stage(sub, "analyse", "data.h5 + generated/*.h5 -> metrics/*.csv (--output is the folder)", data,
                ("--generated", {"nargs": "+", "required": True, "help": "generated/<scenario>.h5 files"}))
+    bench = sub.add_parser("bench", help="time training and generation; the last line is one JSON object with --json")
+    bench.add_argument("--json", action="store_true", help="print the results as one JSON object, last")
+    bench.add_argument("--repeats", type=int, default=3, help="repeats of each timing (the best is kept)")
+    bench.add_argument("--config", default="config.yaml",
+                       help="config whose defaults.generate.gibbs_iterations the generator runs with")
+    bench.set_defaults(func=_run_bench)
+
     sweep = sub.add_parser("sweep-table", help="metrics of a control-unit sweep's variants -> one CSV table")
     sweep.add_argument("--metrics", nargs="+", required=True, help="results/<experiment>_units<K>/metrics folders")
     sweep.add_argument("--output", required=True)
     sweep.set_defaults(func=_run_sweep_table)
     return parser
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    from tdbn import bench
+
+    from tdbn.config import load_config
+
+    gibbs = load_config(args.config)["defaults"]["generate"]["gibbs_iterations"]
+    bench.main(json_output=args.json, repeats=args.repeats, gibbs_iterations=gibbs)
+    return 0
 
 
 def _run_sweep_table(args: argparse.Namespace) -> int:
@@ -101,13 +118,13 @@ def _run_sweep_table(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from tdbn.errors import USER_ERRORS
+    from tdbn.errors import user_errors
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except USER_ERRORS as exc:
+    except user_errors() as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
 

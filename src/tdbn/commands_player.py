@@ -88,7 +88,7 @@ def run_play(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m tdbn.commands_player``: the ``play`` command on its own."""
-    from tdbn.errors import USER_ERRORS
+    from tdbn.errors import user_errors
 
     parser = argparse.ArgumentParser(prog="tdbn play", description="Serve the live player (see tdbn.player).")
     _add_arguments(parser)
@@ -96,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return run_play(args)
-    except USER_ERRORS as exc:
+    except user_errors() as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
 

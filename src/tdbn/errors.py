@@ -3,21 +3,23 @@
 from __future__ import annotations
 
 
-def _user_errors() -> tuple[type[BaseException], ...]:
+class TrainingDivergedError(ValueError):
+    """Raised when contrastive-divergence training produces a non-finite or huge error.
+
+    The message names the model and the (1-based) epoch, e.g.
+    ``"RBM diverged at epoch 12 of 1000: reconstruction error inf"``; the pipeline's
+    stages put the experiment in front.
+    """
+
+
+def user_errors() -> tuple[type[BaseException], ...]:
+    """Every typed error of the library (imported here, late, to keep start-up light)."""
     from tdbn.acclaim import AcclaimError
     from tdbn.artifacts import ArtifactError
     from tdbn.cmu import DataSourceError
     from tdbn.config import ConfigError
     from tdbn.dataset import DatasetError
+    from tdbn.scenarios import ScenarioError
 
-    errors: list[type[BaseException]] = [AcclaimError, ArtifactError, DataSourceError, ConfigError, DatasetError]
-    try:
-        from tdbn.rbm import TrainingDivergedError
-
-        errors.append(TrainingDivergedError)
-    except ImportError:  # the model modules are optional for the data commands
-        pass
-    return tuple(errors)
-
-
-USER_ERRORS = _user_errors()
+    return (AcclaimError, ArtifactError, DataSourceError, ConfigError, DatasetError, ScenarioError,
+            TrainingDivergedError)

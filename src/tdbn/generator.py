@@ -168,6 +168,19 @@ class Generator:
         angles : ndarray (R, n_visible)
             Decoded joint angles (degrees if a normalizer was given, else normalised).
         """
+        v = self._advance(control, clamp)
+        return v.copy(), self._decode(v)
+
+    def _decode(self, hidden):
+        """Joint angles of hidden states (..., H): the RBM's Gaussian mean, de-normalised."""
+        angles = self.rbm.decode(hidden)
+        if self._std is not None:
+            angles *= self._std
+            angles += self._mean
+        return angles
+
+    def _advance(self, control, clamp):
+        """One frame of the CRBM: the new hidden state, shifted into the past (a view of a buffer)."""
         crbm, stochastic = self.crbm, self.mode == "stochastic"
         clamp = self._check_clamp(clamp)
         v, h = self._v, self._h
@@ -197,12 +210,8 @@ class Generator:
         past = self._past
         past[:, 1:] = past[:, :-1]  # overlapping in-place shift (numpy buffers it)
         past[:, 0] = v
-        angles = self.rbm.decode(v)
-        if self._std is not None:
-            angles *= self._std
-            angles += self._mean
         self.frame += 1
-        return v.copy(), angles
+        return v
 
     def run(self, n_frames: int, control_schedule=None, clamp_schedule=None):
         """Generate ``n_frames`` frames by repeated :meth:`step`.
@@ -230,11 +239,12 @@ class Generator:
                 )
         R, H = self.n_runs, self.n_hidden
         hidden = np.empty((R, n_frames, H))
-        angles = np.empty((R, n_frames, self.rbm.weights_.shape[0]))
         limits = nullcontext() if self.blas_threads is None else threadpool_limits(self.blas_threads, "blas")
         with limits:
             for t in range(n_frames):
                 control = None if control_schedule is None else control_schedule[t]
                 clamp = None if clamp_schedule is None else clamp_schedule(t)
-                hidden[:, t], angles[:, t] = self.step(control, clamp)
+                hidden[:, t] = self._advance(control, clamp)
+            # decoding is per frame and independent: one product for the whole run
+            angles = self._decode(hidden)
         return hidden, angles

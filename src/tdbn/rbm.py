@@ -12,11 +12,14 @@ import sys
 from numbers import Integral, Real
 
 import numpy as np
+
+from scipy.linalg.blas import dgemm as _dgemm
 from scipy.special import expit
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.exceptions import NotFittedError
-from scipy.linalg.blas import dgemm as _dgemm
 from threadpoolctl import threadpool_limits
+
+from tdbn.errors import TrainingDivergedError
 
 __all__ = [
     "GaussianBernoulliRBM",
@@ -25,14 +28,6 @@ __all__ = [
     "block_mask",
     "logistic_",
 ]
-
-
-class TrainingDivergedError(ValueError):
-    """Raised when contrastive-divergence training produces a non-finite or huge error.
-
-    The message names the model and the (1-based) epoch, e.g.
-    ``"RBM diverged at epoch 12: reconstruction error inf"``.
-    """
 
 
 def block_mask(part_of_visible, hidden_per_part: int, n_parts: int | None = None) -> np.ndarray:

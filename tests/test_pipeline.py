@@ -88,7 +88,9 @@ def test_every_artefact_keeps_the_contract(smoke_runs):
         assert np.all(rbm["weights"][~rbm["mask"]] == 0)
         assert hidden["hidden"].shape == (T, 150)
         K2 = crbm["weights"].shape[1]
-        assert crbm["autoregressive"].shape == (3, 150, 150)
+        order = spec.get("crbm", {}).get("order", config["defaults"]["crbm"]["order"])
+        assert crbm["autoregressive"].shape == (order, 150, 150)
+        assert K2 == spec.get("crbm", {}).get("hidden", config["defaults"]["crbm"]["hidden"])
         assert crbm["hidden_bias"].shape == (K2,)
         K = data["control"].shape[1]
         assert K == (0 if spec["control"]["scheme"] == "none" else K2)

@@ -97,6 +97,9 @@ def walk_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
         summary.add("spread_ratio_min", np.nanmin(ratio), ">= 0.5", lambda v: v >= 0.5)
         summary.add("spread_ratio_median", np.nanmedian(ratio))
         summary.add("spread_ratio_max", np.nanmax(ratio), "<= 1.5", lambda v: v <= 1.5)
+        moving = np.isfinite(ratio)
+        summary.add("spread_channels_within_half_to_1_5", int(np.sum((ratio[moving] >= 0.5) & (ratio[moving] <= 1.5))))
+        summary.add("spread_channels_moving", int(moving.sum()))
         # neither dies down nor blows up: the last 10 s move as much as the first 10 s after settling
         window = int(10 * exp.fps)
         first = analysis.step_sizes(steady[:window]).mean()

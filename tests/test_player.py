@@ -1,0 +1,524 @@
+"""The live player (tdbn.player): its HTTP protocol without a browser, then the page in headless Chromium.
+
+API tests train a tiny model into a temporary folder (a few epochs through
+``tdbn.stages``). The browser test needs a trained model (it checks that the pose
+follows the click): it copies ``results/three_motions`` of the checkout if it is
+complete and made with the current config, else trains it with
+``snakemake results/three_motions/crbm.h5`` in a temporary workdir (what CI does:
+``results/`` is not committed; the default training takes a few seconds).
+"""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import shutil
+import socket
+import statistics
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tdbn import artifacts, stages
+from tdbn.config import config_sha256
+from tdbn.player import (
+    PlayerError,
+    PlayerModel,
+    PlayerServer,
+    Session,
+    check_loopback,
+    load_section,
+    start_server,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "config.yaml"
+STAGES = ("data", "hidden", "rbm", "crbm")
+TINY = {"defaults": {"rbm": {"epochs": 20}, "crbm": {"epochs": 5}}}
+
+
+# ----------------------------------------------------------------------------- fixtures
+
+
+def _train(workdir: Path, experiment: str, cmu_root: Path, overlay: Path) -> Path:
+    """data -> rbm -> hidden -> crbm of one experiment into ``workdir/results/<experiment>``."""
+    _, section = load_section(experiment, [CONFIG, overlay])
+    base = workdir / "results" / experiment
+    base.mkdir(parents=True)
+    stages.preprocess(section, cmu_root, base / "data.h5")
+    stages.train_rbm(section, base / "data.h5", base / "rbm.h5")
+    stages.encode(section, base / "data.h5", base / "rbm.h5", base / "hidden.h5")
+    stages.train_crbm(section, base / "data.h5", base / "hidden.h5", base / "crbm.h5")
+    return workdir / "results"
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory, cmu_root):
+    """Quickly trained models of three_motions and walk_run (few epochs), with their overlay."""
+    workdir = tmp_path_factory.mktemp("player_tiny")
+    overlay = workdir / "tiny.yaml"
+    overlay.write_text(yaml.safe_dump(TINY))
+    for experiment in ("three_motions", "walk_run"):
+        results = _train(workdir, experiment, cmu_root, overlay)
+    return results, [CONFIG, overlay]
+
+
+@pytest.fixture(scope="module")
+def tiny_model(tiny, cmu_root) -> PlayerModel:
+    results, configs = tiny
+    return PlayerModel.load("three_motions", results, configs, cmu_root=str(cmu_root))
+
+
+@pytest.fixture()
+def server(tiny_model):
+    server, thread = start_server(tiny_model, "127.0.0.1", 0)
+    yield server
+    server.stop()
+    thread.join(timeout=5)
+
+
+def _consistent(base: Path, section: dict) -> bool:
+    """All four artefacts made with ``section`` and each made from the others (not mid-rebuild)."""
+    try:
+        files = {name: artifacts.read_artifact(base / f"{name}.h5", name) for name in STAGES}
+    except Exception:  # noqa: BLE001 (missing, half-written, old schema: train our own)
+        return False
+    if any(a.attrs.get("config_sha256") != config_sha256(section) for a in files.values()):
+        return False
+    sums = {name: artifacts.sha256_file(base / f"{name}.h5") for name in STAGES}
+    for name, artifact in files.items():
+        for recorded, digest in json.loads(artifact.attrs.get("inputs", "{}")).items():
+            stem = Path(recorded).stem
+            if recorded.endswith(".h5") and stem in sums and sums[stem] != digest:
+                return False
+    return True
+
+
+@pytest.fixture(scope="module")
+def trained_results(tmp_path_factory, cmu_root) -> Path:
+    """A ``results`` folder with a fully trained three_motions model (default config)."""
+    _, section = load_section("three_motions", [CONFIG])
+    target = tmp_path_factory.mktemp("player_trained")
+    base = target / "results" / "three_motions"
+    source = REPO / "results" / "three_motions"
+    if _consistent(source, section):
+        base.mkdir(parents=True)
+        for name in STAGES:
+            shutil.copy2(source / f"{name}.h5", base / f"{name}.h5")
+        if _consistent(base, section):
+            return target / "results"
+        shutil.rmtree(base)
+    command = [sys.executable, "-m", "snakemake", "results/three_motions/crbm.h5", "-s", str(REPO / "Snakefile"),
+               "-d", str(target), "--cores", "2", "--quiet", "all", "--configfile", str(CONFIG)]
+    env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root),
+           "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    if result.returncode != 0:
+        raise AssertionError(f"snakemake failed:\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}")
+    return target / "results"
+
+
+# ----------------------------------------------------------------------------- a small SSE client
+
+
+class Stream:
+    """``GET /stream`` read message by message."""
+
+    def __init__(self, server_or_url, query: str = ""):
+        if isinstance(server_or_url, str):
+            host, port = server_or_url.split("//")[1].rstrip("/").rsplit(":", 1)
+        else:
+            host, port = server_or_url.server_address[:2]
+        self.connection = http.client.HTTPConnection(host, int(port), timeout=10)
+        self.connection.request("GET", "/stream" + query)
+        self.sock = self.connection.sock  # http.client hands it to the response (Connection: close)
+        self.response = self.connection.getresponse()
+        assert self.response.status == 200, self.response.read()
+        assert self.response.getheader("Content-Type").startswith("text/event-stream")
+        event, data = self._message()
+        assert event == "hello"
+        self.hello = data
+        self.session = data["session"]
+
+    def _message(self) -> tuple[str, dict]:
+        event, lines = "message", []
+        while True:
+            line = self.response.fp.readline()
+            if not line:
+                raise EOFError("the stream ended")
+            line = line.decode().rstrip("\n")
+            if not line:
+                if lines:
+                    return event, json.loads("\n".join(lines))
+                continue
+            field, _, value = line.partition(":")
+            value = value[1:] if value.startswith(" ") else value
+            if field == "event":
+                event = value
+            elif field == "data":
+                lines.append(value)
+
+    def frame(self) -> dict:
+        return self._message()[1]
+
+    def abort(self) -> None:
+        """Go away without a goodbye: a TCP reset, as a killed browser tab."""
+        sock = self.sock
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        self.response.close()
+        sock.close()
+
+    def close(self) -> None:
+        self.response.close()
+        self.connection.close()
+
+
+def post(server, body, content_type: str = "application/json", host: str | None = None):
+    address, port = server.server_address[:2]
+    connection = http.client.HTTPConnection(address, port, timeout=10)
+    headers = {"Content-Type": content_type}
+    if host:
+        headers["Host"] = host
+    connection.request("POST", "/control", body=json.dumps(body) if not isinstance(body, bytes) else body,
+                       headers=headers)
+    response = connection.getresponse()
+    reply = json.loads(response.read() or b"{}")
+    connection.close()
+    return response.status, reply
+
+
+def get_json(server, path: str):
+    address, port = server.server_address[:2]
+    connection = http.client.HTTPConnection(address, port, timeout=10)
+    connection.request("GET", path)
+    response = connection.getresponse()
+    body = response.read()
+    connection.close()
+    return response.status, (json.loads(body) if body and "json" in response.getheader("Content-Type", "") else body)
+
+
+def wait_until(predicate, timeout: float = 5.0, interval: float = 0.02):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(interval)
+    return predicate()
+
+
+# ----------------------------------------------------------------------------- API tests
+
+
+@pytest.mark.parametrize("host", ["0.0.0.0", "192.168.1.20", "10.0.0.1", "::", "2001:db8::1", "example.org", ""])
+def test_non_loopback_host_refused(host, tiny_model):
+    with pytest.raises(PlayerError, match="loopback"):
+        check_loopback(host)
+    with pytest.raises(PlayerError, match="loopback"):
+        PlayerServer(tiny_model, host, 0)
+
+
+def test_loopback_hosts_accepted():
+    assert check_loopback("127.0.0.1") == "127.0.0.1"
+    assert check_loopback("localhost") == "127.0.0.1"
+    assert check_loopback("127.0.0.2") == "127.0.0.2"
+    assert check_loopback("::1") == "::1"
+
+
+def test_command_refuses_non_loopback_host(capsys):
+    from tdbn.commands_player import main
+
+    assert main(["--experiment", "three_motions", "--host", "0.0.0.0", "--port", "0"]) == 1
+    assert "not a loopback address" in capsys.readouterr().err
+
+
+def test_session_applies_a_control_from_the_next_frame(tiny_model):
+    session = Session(tiny_model, tiny_model.default_control())
+    frames = [session.next_frame() for _ in range(3)]
+    assert all(f["control"] == {"motion": "walk"} and f["control_id"] == 0 for f in frames)
+    assert [f["frame"] for f in frames] == [0, 1, 2]
+    session.submit({"motion": "run", "id": 5}, time.perf_counter())
+    changed = session.next_frame()
+    assert changed["frame"] == 3 and changed["changed"]
+    assert changed["control"] == {"motion": "run"} and changed["control_id"] == 5
+    assert changed["control_latency_ms"] is not None and changed["control_latency_ms"] >= 0
+    after = session.next_frame()
+    assert after["control"] == {"motion": "run"} and not after["changed"]
+    assert len(changed["joints"]) == len(tiny_model.joint_names)
+    assert changed["label"] in tiny_model.clip_names
+
+
+def test_control_post_changes_the_control_of_the_next_frame(server):
+    stream = Stream(server)
+    try:
+        assert stream.hello["control"] == {"motion": "walk"}
+        before = [stream.frame() for _ in range(5)]
+        assert all(f["control"] == {"motion": "walk"} for f in before)
+        session = server.sessions[stream.session]
+        generated = session.frame  # frames generated when the POST is sent
+        status, reply = post(server, {"session": stream.session, "motion": "run", "id": 7})
+        assert status == 200 and reply["ok"] and reply["control"] == {"motion": "run"} and reply["id"] == 7
+        frames = [stream.frame() for _ in range(int(server.model.fps))]  # the next second
+        first = next(f for f in frames if f["control_id"] == 7)
+        # The first frame generated after the POST (one more if one was being generated as it came in).
+        assert first["frame"] in (generated, generated + 1, generated + 2), (first["frame"], generated)
+        assert first["changed"] and first["control"] == {"motion": "run"}
+        later = [f for f in frames if f["frame"] > first["frame"]]
+        assert later and all(f["control"] == {"motion": "run"} and not f["changed"] for f in later)
+        assert all(f["control"] == {"motion": "walk"} for f in frames if f["frame"] < first["frame"])
+        latency = first["control_latency_ms"]
+        print(f"\ncontrol POST arrival -> first frame generated with it: {latency:.1f} ms "
+              f"(frame {first['frame']}, {first['compute_ms']:.1f} ms to compute the frame)")
+        assert 0 <= latency < 250
+        stats = get_json(server, "/stats")[1]
+        assert stats["latency_ms"]["count"] >= 1 and stats["sessions"] == 1
+    finally:
+        stream.close()
+
+
+def test_stream_runs_at_the_model_rate(server):
+    stream = Stream(server)
+    try:
+        stream.frame()
+        start = time.perf_counter()
+        frames = [stream.frame() for _ in range(40)]
+        elapsed = time.perf_counter() - start
+        assert [f["frame"] for f in frames] == list(range(frames[0]["frame"], frames[0]["frame"] + 40))
+        assert 0.8 <= elapsed <= 1.6, f"40 frames took {elapsed:.2f} s, expected about 1 s at 40 fps"
+        assert all(abs(f["t"] - f["frame"] / 40.0) < 1e-9 for f in frames)
+    finally:
+        stream.close()
+
+
+def test_client_disconnect_leaves_the_server_serving(server, capfd):
+    for goodbye in ("abort", "close"):
+        stream = Stream(server)
+        for _ in range(3):
+            stream.frame()
+        assert server.stats()["sessions"] == 1
+        getattr(stream, goodbye)()
+        # the generator (the stream's thread) ends once a write fails
+        assert wait_until(lambda: server.stats()["sessions"] == 0, timeout=5), server.stats()
+        status, _ = post(server, {"session": stream.session, "motion": "run"})
+        assert status == 404  # that session is gone
+    # new pages are served
+    status, page = get_json(server, "/")
+    assert status == 200 and b"tdbn live player" in page
+    stream = Stream(server)
+    try:
+        assert stream.frame()["frame"] == 0  # a new generator
+    finally:
+        stream.close()
+    assert server.stats()["sessions_served"] == 3
+    assert "Traceback" not in capfd.readouterr().err
+
+
+def test_one_generator_per_connection(server):
+    first, second = Stream(server), Stream(server)
+    try:
+        assert first.session != second.session
+        post(server, {"session": first.session, "motion": "bend", "id": 1})
+        a = [first.frame() for _ in range(20)]
+        b = [second.frame() for _ in range(20)]
+        assert any(f["control"] == {"motion": "bend"} for f in a)
+        assert all(f["control"] == {"motion": "walk"} for f in b)
+        assert server.stats()["sessions"] == 2
+    finally:
+        first.close()
+        second.close()
+
+
+def test_bad_requests_are_refused(server):
+    stream = Stream(server)
+    try:
+        session = stream.session
+        assert post(server, {"session": "nope", "motion": "run"})[0] == 404
+        status, reply = post(server, {"session": session, "motion": "fly"})
+        assert status == 400 and "unknown motion" in reply["error"]
+        assert post(server, {"session": session, "level": 0.5})[0] == 400  # one-hot takes no level
+        assert post(server, {"session": session, "motion": "run"}, content_type="text/plain")[0] == 415
+        assert post(server, b"not json")[0] == 400
+        assert post(server, {"session": session, "motion": "run"}, host="evil.example:80")[0] == 403
+        assert get_json(server, "/nothing")[0] == 404
+        assert all(stream.frame()["control"] == {"motion": "walk"} for _ in range(3))
+    finally:
+        stream.close()
+
+
+def test_config_describes_the_experiment(server, tiny_model):
+    status, config = get_json(server, "/config")
+    assert status == 200
+    assert config["experiment"] == "three_motions" and config["motions"] == ["walk", "bend", "run"]
+    assert config["scheme"] == "one_hot" and config["fps"] == 40.0 and config["start"] == {"motion": "walk"}
+    n = len(config["joints"])
+    assert all(0 <= a < n and 0 <= b < n and c in (0, 1, 2) for a, b, c in config["segments"])
+    assert len(config["segments"]) == n - 1  # every bone once
+    bounds = config["bounds"]
+    assert bounds["z_min"] < bounds["z_max"] and bounds["y_min"] <= bounds["ground"] < bounds["y_max"]
+
+
+def test_gait_experiment_takes_a_level(tiny, cmu_root):
+    results, configs = tiny
+    model = PlayerModel.load("walk_run", results, configs, cmu_root=str(cmu_root))
+    assert model.describe()["levels"] == {"walk": 0.0, "run": 1.0}
+    session = Session(model, model.default_control())
+    assert session.next_frame()["control"] == {"motion": "walk", "level": 0.0}
+    session.submit({"level": 0.35}, time.perf_counter())
+    frame = session.next_frame()
+    assert frame["control"] == {"motion": None, "level": 0.35}
+    np.testing.assert_allclose(session.vector, 0.35)
+    session.submit({"motion": "run"}, time.perf_counter())
+    assert session.next_frame()["control"] == {"motion": "run", "level": 1.0}
+    for bad in ({"level": 1.5}, {"level": "fast"}, {"motion": "bend"}, {}):
+        with pytest.raises(ValueError):
+            session.submit(bad, time.perf_counter())
+    stream_server, thread = start_server(model, "127.0.0.1", 0)
+    try:
+        stream = Stream(stream_server, "?level=0.8")
+        assert stream.frame()["control"] == {"motion": None, "level": 0.8}
+        stream.close()
+    finally:
+        stream_server.stop()
+        thread.join(timeout=5)
+
+
+# ----------------------------------------------------------------------------- in Chromium
+
+
+class PlayerProcess:
+    """``python -m tdbn.commands_player`` on a free loopback port."""
+
+    def __init__(self, results: Path, cmu_root: Path, experiment: str = "three_motions"):
+        env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root), "PYTHONUNBUFFERED": "1"}
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "tdbn.commands_player", "--experiment", experiment, "--results", str(results),
+             "--port", "0", "--configfile", str(CONFIG)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        )
+        self.url = None
+        lines = []
+        timer = threading.Timer(60, self.process.kill)
+        timer.start()
+        try:
+            for line in self.process.stdout:
+                lines.append(line)
+                if "serving" in line and "http://" in line:
+                    self.url = line.split(" at ", 1)[1].split()[0]
+                    break
+        finally:
+            timer.cancel()
+        if self.url is None:
+            raise AssertionError(f"the player did not start:\n{''.join(lines)}\n{self.process.stderr.read()}")
+
+    def stats(self) -> dict:
+        host, port = self.url.split("//")[1].rstrip("/").rsplit(":", 1)
+        connection = http.client.HTTPConnection(host, int(port), timeout=5)
+        connection.request("GET", "/stats")
+        stats = json.loads(connection.getresponse().read())
+        connection.close()
+        return stats
+
+    def stop(self) -> str:
+        self.process.terminate()  # our own child, by its pid
+        try:
+            _, err = self.process.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            _, err = self.process.communicate(timeout=10)
+        return err
+
+
+def _labels_after(history: list[dict], t0: float, t1: float) -> list[dict]:
+    return [h for h in history if t0 <= h["t"] <= t1]
+
+
+def test_player_in_chromium(trained_results, cmu_root, tmp_path):
+    from browser import Browser, chromium_or_skip
+
+    chromium_or_skip()
+    player = PlayerProcess(trained_results, cmu_root)
+    try:
+        with Browser(tmp_path) as browser:
+            page = browser.new_page()
+            page.navigate(player.url)
+            page.wait_for("window.tdbnPlayer && tdbnPlayer.session && tdbnPlayer.frames > 5", timeout=15)
+            assert page.evaluate("document.title") == "tdbn live player: three_motions"
+            buttons = page.evaluate("Array.from(document.querySelectorAll('#controls button')).map(b => b.textContent)")
+            assert buttons == ["walk", "bend", "run"]
+
+            clicks = []
+
+            def click(motion: str) -> dict:
+                n = page.evaluate("tdbnPlayer.nextId")
+                page.click(f"#motion-{motion}")
+                effect = page.wait_for(f"tdbnPlayer.effects.find(e => e.id === {n})", timeout=5)
+                assert effect["control"] == {"motion": motion}
+                click_t = page.evaluate(f"tdbnPlayer.clicks[{n}].t")
+                clicks.append((motion, effect["click_to_effect_ms"], effect["server_latency_ms"]))
+                return {**effect, "t": click_t}
+
+            # Start walking: a second of walk.
+            walk = click("walk")
+            time.sleep(1.0)
+            history = page.evaluate("tdbnPlayer.history")
+            walking = _labels_after(history, walk["t"] + 200, walk["t"] + 1000)
+            assert walking and all(h["motion"] == "walk" for h in walking)
+            assert sum(h["label"] == "walk" for h in walking) >= 0.8 * len(walking), walking
+
+            # Click run: within one second the pose is nearest to the running clip.
+            run = click("run")
+            page.wait_for(f"tdbnPlayer.history.length && tdbnPlayer.history.at(-1).t > {run['t'] + 1000}",
+                          timeout=5)
+            history = page.evaluate("tdbnPlayer.history")
+            after = _labels_after(history, run["t"], run["t"] + 1000)
+            first_run = next((h for h in after if h["label"] == "run"), None)
+            assert first_run is not None, [h["label"] for h in after]
+            label_delay = first_run["t"] - run["t"]
+            assert label_delay <= 1000
+            assert after[-1]["label"] == "run" and after[-1]["motion"] == "run", after[-1]
+
+            # A few more choices, to measure click -> effect.
+            for motion in ("bend", "run", "walk", "run", "bend", "walk"):
+                click(motion)
+                time.sleep(0.3)
+
+            # The canvas shows a figure and the page shows the latency.
+            drawn = page.evaluate(
+                "(() => { const c = document.getElementById('figure'); const d = c.getContext('2d')"
+                ".getImageData(0, 0, c.width, c.height).data; let n = 0;"
+                " for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0) n++; return n; })()")
+            assert drawn > 500
+            assert page.evaluate("document.getElementById('latency').textContent").endswith("ms")
+            assert page.evaluate("document.getElementById('effect').textContent").endswith("ms")
+            assert page.console_errors == []
+
+            effects = [c[1] for c in clicks]
+            server = [c[2] for c in clicks]
+            print(f"\nclick -> first frame with the new control shown in the page: median "
+                  f"{statistics.median(effects):.1f} ms, max {max(effects):.1f} ms over {len(effects)} clicks "
+                  f"(target <= 50 ms): {', '.join(f'{m} {e:.1f}' for m, e, _ in clicks)}")
+            print(f"control POST arrival -> frame generated (server): median {statistics.median(server):.1f} ms, "
+                  f"max {max(server):.1f} ms")
+            print(f"click run -> first frame nearest to the running clip: {label_delay:.1f} ms (limit 1000 ms)")
+            assert statistics.median(effects) <= 50, clicks
+            assert max(effects) <= 250, clicks
+
+            # The browser goes away: the generator ends and the server keeps serving.
+            assert player.stats()["sessions"] == 1
+            browser.send("Target.closeTarget", {"targetId": page.target})
+            assert wait_until(lambda: player.stats()["sessions"] == 0, timeout=5)
+            second = browser.new_page()
+            second.navigate(player.url)
+            second.wait_for("window.tdbnPlayer && tdbnPlayer.frames > 3", timeout=15)
+            assert second.console_errors == []
+    finally:
+        err = player.stop()
+    assert "Traceback" not in err, err

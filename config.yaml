@@ -54,10 +54,13 @@ experiments:
     scenarios:
       walk_long:
         seconds: 60
+      # Noise of std 1 on the hidden probabilities (clipped to [0, 1]) starts the runs a
+      # median 0.45-0.48 away from the cycle; all but 0-3 of 100 are back within 0.15 in
+      # 2 s. With std 2 (median 0.55-0.68 away) 83-99 are back in 2 s and all in 3 s.
       perturbed:
         runs: 100
         seconds: 2
-        initial_noise: 2.0
+        initial_noise: 1.0
       left_leg_shift:
         seconds: 10
         replay:

@@ -22,6 +22,7 @@ run in DIR (made with the smoke overlay; the same experiments) without running a
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import subprocess
@@ -30,7 +31,7 @@ import time
 from pathlib import Path
 
 import pytest
-from PIL import Image
+from PIL import Image, ImageSequence
 
 REPO = Path(__file__).resolve().parents[1]
 SMOKE = REPO / "tests" / "config" / "smoke.yaml"
@@ -234,15 +235,27 @@ def test_report_renders_and_every_image_loads(report, tmp_path):
         assert not missing, f"inline images no eye button showed: {missing}"
         assert images <= set(shown) | offered, f"images neither shown nor offered: {sorted(images - set(shown) - offered)}"
 
-        # Every image the report holds decodes in the browser to the size of the file the run wrote.
+        # Every image the report holds: the browser decodes it to the size of the file the run wrote,
+        # the report embeds that file byte for byte, and the file decodes whole (a truncated PNG
+        # still has a naturalWidth: its header gives the size).
         decoded = page.evaluate(DECODE, await_promise=True, timeout=60)
         for path in sorted(images):
             on_disk = workdir / path
             assert on_disk.is_file(), f"{path}: in the report, not on disk"
+            data_uri = page.evaluate(f"results[{json.dumps(path)}].data_uri", timeout=60)
+            header, _, payload = data_uri.partition(",")
+            assert header.endswith(";base64"), f"{path}: data URI {header}"
+            assert base64.b64decode(payload) == on_disk.read_bytes(), f"{path}: the report embeds other bytes"
             with Image.open(on_disk) as image:
-                assert tuple(decoded[path]) == image.size, f"{path}: decoded {decoded[path]}, file {image.size}"
-                if path in shown:
-                    assert shown[path] == image.size, f"{path}: shown {shown[path]}, file {image.size}"
+                size = image.size
+                try:
+                    for _ in ImageSequence.Iterator(image):  # every frame of a GIF
+                        image.load()
+                except (OSError, SyntaxError) as exc:
+                    raise AssertionError(f"{path}: does not decode: {exc}") from exc
+            assert tuple(decoded[path]) == size, f"{path}: decoded {decoded[path]} in the browser, file {size}"
+            if path in shown:
+                assert shown[path] == size, f"{path}: shown {shown[path]}, file {size}"
         # Every figure and animation of the run is in the report.
         written = {str(p.relative_to(workdir)) for p in (workdir / "results").rglob("*")
                    if p.suffix in (".png", ".gif") and ("figures" in p.parts or "animations" in p.parts)}

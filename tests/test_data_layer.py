@@ -67,8 +67,11 @@ def test_pinned_checksums_match_the_shared_sums(config):
 
 def test_section_overlays_defaults_and_hashes_stably(config):
     section = experiment_section(config, "three_motions")
-    assert section["crbm"]["hidden"] == 21 and section["crbm"]["order"] == 3
-    assert section["rbm"]["epochs"] == config["defaults"]["rbm"]["epochs"]
+    own = config["experiments"]["three_motions"]["crbm"]
+    assert section["crbm"]["hidden"] == own["hidden"] and section["crbm"]["order"] == own["order"]
+    # keys the experiment does not set come from the defaults
+    assert section["crbm"]["momentum"] == config["defaults"]["crbm"]["momentum"]
+    assert section["rbm"] == config["defaults"]["rbm"]
     from tdbn.config import config_sha256
 
     assert config_sha256(section) == config_sha256(experiment_section(config, "three_motions"))

@@ -103,6 +103,14 @@ def _consistent(base: Path, section: dict) -> bool:
 
 
 @pytest.fixture(scope="module")
+def chromium() -> str:
+    """The Chromium binary, checked before any pipeline run: skip without it (fail under CI)."""
+    from browser import chromium_or_skip
+
+    return chromium_or_skip()
+
+
+@pytest.fixture(scope="module")
 def trained_results(tmp_path_factory, cmu_root) -> Path:
     """A ``results`` folder with a fully trained three_motions model (default config)."""
     _, section = load_section("three_motions", [CONFIG])
@@ -114,15 +122,18 @@ def trained_results(tmp_path_factory, cmu_root) -> Path:
         for name in STAGES:
             shutil.copy2(source / f"{name}.h5", base / f"{name}.h5")
         if _consistent(base, section):
+            print(f"\ntrained model: copied from {source}")
             return target / "results"
         shutil.rmtree(base)
     command = [sys.executable, "-m", "snakemake", "results/three_motions/crbm.h5", "-s", str(REPO / "Snakefile"),
                "-d", str(target), "--cores", "2", "--quiet", "all", "--configfile", str(CONFIG)]
     env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root),
            "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    start = time.monotonic()
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
     if result.returncode != 0:
         raise AssertionError(f"snakemake failed:\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}")
+    print(f"\ntrained model: snakemake results/three_motions/crbm.h5 in {time.monotonic() - start:.1f} s")
     return target / "results"
 
 
@@ -396,11 +407,11 @@ def test_gait_experiment_takes_a_level(tiny, cmu_root):
 class PlayerProcess:
     """``python -m tdbn.commands_player`` on a free loopback port."""
 
-    def __init__(self, results: Path, cmu_root: Path, experiment: str = "three_motions"):
+    def __init__(self, results: Path, cmu_root: Path, experiment: str = "three_motions", configs=(CONFIG,)):
         env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root), "PYTHONUNBUFFERED": "1"}
         self.process = subprocess.Popen(
             [sys.executable, "-m", "tdbn.commands_player", "--experiment", experiment, "--results", str(results),
-             "--port", "0", "--configfile", str(CONFIG)],
+             "--port", "0", "--configfile", *map(str, configs)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
         )
         self.url = None
@@ -440,13 +451,12 @@ def _labels_after(history: list[dict], t0: float, t1: float) -> list[dict]:
     return [h for h in history if t0 <= h["t"] <= t1]
 
 
-def test_player_in_chromium(trained_results, cmu_root, tmp_path):
-    from browser import Browser, chromium_or_skip
-
-    chromium_or_skip()
+@pytest.mark.slow
+def test_player_in_chromium(chromium, trained_results, cmu_root, tmp_path):
+    from browser import Browser
     player = PlayerProcess(trained_results, cmu_root)
     try:
-        with Browser(tmp_path) as browser:
+        with Browser(tmp_path, chromium) as browser:
             page = browser.new_page()
             page.navigate(player.url)
             page.wait_for("window.tdbnPlayer && tdbnPlayer.session && tdbnPlayer.frames > 5", timeout=15)
@@ -519,6 +529,44 @@ def test_player_in_chromium(trained_results, cmu_root, tmp_path):
             second.navigate(player.url)
             second.wait_for("window.tdbnPlayer && tdbnPlayer.frames > 3", timeout=15)
             assert second.console_errors == []
+    finally:
+        err = player.stop()
+    assert "Traceback" not in err, err
+
+
+@pytest.mark.slow
+def test_gait_player_in_chromium(chromium, tiny, cmu_root, tmp_path):
+    """walk_run: walk and run buttons and a slider for g; a click on the slider sets g from the next frame."""
+    from browser import Browser
+
+    results, configs = tiny
+    player = PlayerProcess(results, cmu_root, "walk_run", configs)
+    try:
+        with Browser(tmp_path, chromium) as browser:
+            page = browser.new_page()
+            page.navigate(player.url)
+            page.wait_for("window.tdbnPlayer && tdbnPlayer.session && tdbnPlayer.frames > 3", timeout=15)
+            assert page.evaluate("Array.from(document.querySelectorAll('#controls button'))"
+                                 ".map(b => b.textContent)") == ["walk", "run"]
+            assert page.evaluate("document.getElementById('gait').hidden") is False
+            assert page.evaluate("tdbnPlayer.last.control") == {"motion": "walk", "level": 0.0}
+            # a real click at 70 % of the slider's track
+            x, y, width = page.evaluate("(() => { const r = document.getElementById('level')"
+                                        ".getBoundingClientRect(); return [r.left, r.top + r.height / 2, r.width]; })()")
+            for kind in ("mousePressed", "mouseReleased"):
+                page.send("Input.dispatchMouseEvent", {"type": kind, "x": x + 0.7 * width, "y": y,
+                                                       "button": "left", "clickCount": 1})
+            value = float(page.wait_for("tdbnPlayer.effects.length && document.getElementById('level').value",
+                                        timeout=5))
+            assert 0.55 <= value <= 0.85, value
+            level = page.wait_for("tdbnPlayer.last.control.level !== 0 && tdbnPlayer.last.control.level", timeout=5)
+            assert level == pytest.approx(value, abs=0.011)
+            assert page.evaluate("tdbnPlayer.last.control.motion") is None
+            page.click("#motion-run")
+            page.wait_for("tdbnPlayer.last.control.motion === 'run'", timeout=5)
+            assert page.evaluate("tdbnPlayer.last.control.level") == 1.0
+            assert float(page.evaluate("document.getElementById('level').value")) == 1.0
+            assert page.console_errors == []
     finally:
         err = player.stop()
     assert "Traceback" not in err, err

@@ -2,22 +2,24 @@
 
 The Snakemake report is a single-page (React) app with every result embedded as a
 data URI in the global ``results`` (path -> name, labels, mime_type, data_uri, ...)
-and ``categories`` (category -> subcategory -> paths), rendered lazily: an image
+and ``categories`` (category -> subcategory -> paths), rendered lazily: a figure
 shows only once its category, subcategory and row ("eye" button) are clicked. The
-test clicks through the menu the way a reader would: every general page (Workflow,
+test clicks through the menu the way a reader would: the general pages (Workflow,
 Statistics, About), every category and subcategory, and the eye of every row; each
-time it waits for every ``<img>`` on the page and checks ``naturalWidth > 0``.
-Then it checks that every image result the report holds was shown that way (any the
-clicks could not reach, e.g. behind a label toggle, is shown with the app's own
-``app.setView``, exactly what the eye button calls), that each decodes to the size
-of the file on disk, and that every PNG/GIF the run wrote under ``results/`` is in
-the report.
+time it waits for every ``<img>`` on the page and checks ``naturalWidth > 0``. The
+app shows PNG, JPEG and SVG in its panel (each must have been shown by its eye
+button) and offers other files, GIF animations included, as download links (each
+image among them must be offered). Then every image the report holds must decode in
+the browser to the size of the file the run wrote, be that file byte for byte, and
+the file must decode whole; and every PNG/GIF the run wrote under
+``results/*/{figures,animations}`` must be in the report.
 
 The run: the smoke overlay (tests/config/smoke.yaml) on the ``walk`` experiment's
 outputs (figures, animations, metrics, artefacts: every kind of report item), which
-keeps the file within about 90 s on two cores; ``TDBN_REPORT_EXPERIMENTS=all`` runs
-the whole smoke DAG instead, and ``TDBN_REPORT_WORKDIR=DIR`` reports on a finished
-run in DIR (made with the smoke overlay; the same experiments) without running anything.
+keeps the file within about 60 s on two cores (the whole smoke DAG takes minutes).
+``TDBN_REPORT_EXPERIMENTS=all`` (or ``walk,three_motions``) widens it;
+``TDBN_REPORT_WORKDIR=DIR`` reports on a finished run in DIR (made with the smoke
+overlay; the same experiments) without running the pipeline.
 """
 
 from __future__ import annotations
@@ -64,6 +66,14 @@ def _targets(workdir: Path, cmu_root: Path, experiments: str) -> list[str]:
 
 
 @pytest.fixture(scope="module")
+def chromium() -> str:
+    """The Chromium binary, checked before any pipeline run: skip without it (fail under CI)."""
+    from browser import chromium_or_skip
+
+    return chromium_or_skip()
+
+
+@pytest.fixture(scope="module")
 def report(tmp_path_factory, cmu_root) -> Path:
     existing = os.environ.get("TDBN_REPORT_WORKDIR")
     experiments = os.environ.get("TDBN_REPORT_EXPERIMENTS", "walk")
@@ -95,12 +105,13 @@ WAIT_FOR_IMAGES = """
 })()
 """
 
-# [naturalWidth, naturalHeight] of the <img> showing the selected result, or null.
+# [naturalWidth, naturalHeight] of the <img> showing the selected result once it is complete
+# (loaded or failed), else null.
 SHOWN = """
 (() => {
   const path = app.state.resultPath, result = path && results[path];
   const img = result && Array.from(document.images).find(i => i.src === result.data_uri);
-  return img && img.complete && img.naturalWidth > 0 ? [img.naturalWidth, img.naturalHeight] : null;
+  return img && img.complete ? [img.naturalWidth, img.naturalHeight] : null;
 })()
 """
 
@@ -162,13 +173,11 @@ def _eye_buttons(page) -> int:
       })()""")
 
 
-def test_report_renders_and_every_image_loads(report, tmp_path):
-    from browser import Browser, chromium_or_skip
-
-    chromium_or_skip()
+def test_report_renders_and_every_image_loads(chromium, report, tmp_path):
+    from browser import Browser
     workdir = report.parent
     start = time.monotonic()
-    with Browser(tmp_path) as browser:
+    with Browser(tmp_path, chromium) as browser:
         browser.send("Browser.setDownloadBehavior", {"behavior": "deny"})
         page = browser.new_page(1400, 1000)
         page.navigate(report.as_uri(), timeout=60)
@@ -226,6 +235,7 @@ def test_report_renders_and_every_image_loads(report, tmp_path):
                     if page.evaluate("app.state.content") == "img":
                         shown[path] = tuple(page.wait_for(SHOWN, timeout=10))
                         _check_images(page, f"{category}/{subcategory} row {row}: {path}")
+                        assert shown[path][0] > 0, f"{path}: the panel's image did not load"
                     else:
                         _settle(page, 0.3)
                         _check_images(page, f"{category}/{subcategory} row {row}: {path}")

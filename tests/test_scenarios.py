@@ -36,8 +36,9 @@ def test_abrupt_switch_schedule(config):
     assert scenario.n_frames == 400 and segment_starts(spec, 40) == [0, 120]
     np.testing.assert_array_equal(scenario.level[0, :120], 0.0)
     np.testing.assert_array_equal(scenario.level[0, 120:], 1.0)
-    assert scenario.control.shape == (1, 400, 20)
-    np.testing.assert_array_equal(scenario.control[0], np.repeat(scenario.level[0][:, None], 20, axis=1))
+    units = section["crbm"]["hidden"]
+    assert scenario.control.shape == (1, 400, units)
+    np.testing.assert_array_equal(scenario.control[0], np.repeat(scenario.level[0][:, None], units, axis=1))
     assert list(scenario.motion[0, [0, 119, 120, 399]]) == ["walk", "walk", "run", "run"]
 
 
@@ -61,11 +62,14 @@ def test_sweep_runs_every_level_from_every_start(config):
 
 def test_one_hot_schedule_of_the_bend(config):
     section = experiment_section(config, "three_motions")
-    scenario = compile_scenario("bend_interrupted_mid", section["scenarios"]["bend_interrupted_mid"], section)
-    starts = segment_starts(section["scenarios"]["bend_interrupted_mid"], 40)
-    assert starts == [0, 120, 156]
-    block = {name: np.repeat(np.eye(3)[i], 7) for i, name in enumerate(["walk", "bend", "run"])}
+    spec = {"start": "walk", "schedule": [{"hold": "walk", "seconds": 3}, {"hold": "bend", "seconds": 0.9},
+                                          {"hold": "run", "seconds": 4}]}
+    scenario = compile_scenario("bend_interrupted_mid", spec, section)
+    assert segment_starts(spec, 40) == [0, 120, 156]
+    units = section["crbm"]["hidden"]
+    block = {name: np.repeat(np.eye(3)[i], units // 3) for i, name in enumerate(["walk", "bend", "run"])}
     np.testing.assert_array_equal(scenario.control[0, 0], block["walk"])
+    np.testing.assert_array_equal(scenario.control[0, 119], block["walk"])
     np.testing.assert_array_equal(scenario.control[0, 120], block["bend"])
     np.testing.assert_array_equal(scenario.control[0, 156], block["run"])
     assert np.isnan(scenario.level).all()
@@ -97,7 +101,10 @@ def test_initial_past_is_the_start_clip_newest_first_and_noise_is_seeded(config)
 
 
 def test_control_unit_variants(config):
+    sizes = config["experiments"]["walk_run"]["sweeps"]["control_units"]
+    assert {5, 10, 20, 50} <= set(sizes)  # the sizes the issue asked for
     variants = control_unit_variants(experiment_section(config, "walk_run"))
-    assert list(variants) == ["walk_run_units5", "walk_run_units10", "walk_run_units20", "walk_run_units50"]
+    assert list(variants) == [f"walk_run_units{k}" for k in sizes]
     assert variants["walk_run_units50"]["crbm"]["hidden"] == 50
+    assert variants["walk_run_units50"]["experiment"] == "walk_run_units50"
     assert set(variants["walk_run_units5"]["scenarios"]) == {"walk_to_run", "run_to_walk", "ramp_up", "ramp_down"}

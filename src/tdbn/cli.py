@@ -56,13 +56,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tdbn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    from tdbn import commands_acclaim, commands_export, commands_figures
+    from tdbn import commands_acclaim, commands_export, commands_figures, commands_player
 
     commands_acclaim.add_validate(sub)
     commands_acclaim.add_positions(sub)
     commands_export.add_export(sub)
     commands_export.add_animate(sub)
     commands_figures.add_figures(sub)
+    commands_player.add_play(sub)
 
     inspect = sub.add_parser("inspect", help="print an HDF5 file's provenance, groups, datasets and attributes")
     inspect.add_argument("files", nargs="+")

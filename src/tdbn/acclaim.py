@@ -78,9 +78,6 @@ class AcclaimError(ValueError):
         where = self.path if line is None else f"{self.path}:{line}"
         super().__init__(f"{where}: expected {expected}, found {found}")
 
-    def __reduce__(self):  # picklable, e.g. across multiprocessing
-        return (type(self), (self.path, self.line, self.expected, self.found))
-
 
 def _show(text: str, limit: int = 60) -> str:
     """A short, quoted excerpt of offending text for error messages."""

@@ -138,7 +138,8 @@ def test_walk_angles_are_every_third_frame_of_the_amc(config, cmu_root, tmp_path
 
 def test_channels_parts_and_normalisation(config, cmu_root):
     section = experiment_section(config, "walk_run")
-    data = dataset.build_dataset(cmu_root, section["clips"], section["control"], section["crbm"]["hidden"], 40)
+    units = section["crbm"]["hidden"]
+    data = dataset.build_dataset(cmu_root, section["clips"], section["control"], units, 40)
     assert len(data.channels) == 56 and data.channels[0] == "lfemur.rx"
     assert np.bincount(data.part).tolist() == [7, 7, 12, 12, 18]
     assert data.clip_names == ["walk", "run"]
@@ -150,7 +151,7 @@ def test_channels_parts_and_normalisation(config, cmu_root):
     np.testing.assert_allclose(data.normalized[:, ~constant].mean(axis=0), 0.0, atol=1e-12)
     np.testing.assert_allclose(data.normalized[:, ~constant].std(axis=0), 1.0, atol=1e-12)
     # gait control: every unit holds the clip's level
-    assert data.control.shape == (173, 20)
+    assert data.control.shape == (173, units)
     np.testing.assert_array_equal(data.control[data.clip_index == 0], 0.0)
     np.testing.assert_array_equal(data.control[data.clip_index == 1], 1.0)
 

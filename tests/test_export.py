@@ -19,6 +19,7 @@ import pytest
 from bvh import Bvh
 
 from tdbn.acclaim import ROOT, read_amc, read_asf, values_from_angles
+from tdbn.artifacts import read_artifact
 from tdbn.export import (
     RootPose,
     euler_from_matrices,
@@ -364,3 +365,17 @@ def test_cli_errors_are_one_line(tmp_path, subject2_asf, walk_amc, skeleton, cap
     lines = [line for line in (captured.out + captured.err).splitlines() if line.startswith("error:")]
     assert len(lines) == 3
     assert not (tmp_path / "x.bvh").exists()
+
+
+@pytest.mark.parametrize("experiment, scenario", [("walk", "walk_long"), ("walk_run", "walk_to_run"),
+                                                  ("three_motions", "bend_complete")])
+def test_bvh_positions_match_fk_on_generated_motion(tmp_path, skeleton, experiment, scenario):
+    """Motion the model generated (the committed fixtures, cut from a pipeline run)."""
+    fixtures = Path(__file__).parent / "fixtures" / experiment
+    data = read_artifact(fixtures / "data.h5", "data")
+    generated = read_artifact(fixtures / "generated" / f"{scenario}.h5", "generated")
+    channels, angles = list(data["channels"]), generated["angles"][0]
+    pose = RootPose(17.2, (-4.0, 0.0, 0.0))
+    text = export_bvh(tmp_path / "gen.bvh", skeleton, channels=channels, angles=angles, root=pose).read_text()
+    values = values_from_angles(skeleton, channels, angles, held_root(skeleton, len(angles), pose))
+    assert assert_bvh_matches_fk(skeleton, values, text).nframes == len(angles)

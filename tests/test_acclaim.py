@@ -45,14 +45,6 @@ def frame_line(k: int) -> int:
     return 4 + 30 * (k - 1)
 
 
-@pytest.fixture(scope="module")
-def skeleton(subject2_asf):
-    return read_asf(subject2_asf)
-
-
-@pytest.fixture(scope="module")
-def walk(walk_amc, skeleton):
-    return read_amc(walk_amc, skeleton)
 
 
 def lines_of(path: Path) -> list[bytes]:

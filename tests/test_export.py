@@ -106,11 +106,6 @@ def assert_bvh_matches_fk(skeleton, values, text, frames=slice(None), tol=1e-6):
 # ----------------------------------------------------------------------------- fixtures
 
 
-@pytest.fixture(scope="module")
-def skeleton(subject2_asf):
-    return read_asf(subject2_asf)
-
-
 def _amc(cmu_root: Path, name: str) -> Path:
     return cmu_root / "subjects" / name[:2] / f"{name}.amc"
 

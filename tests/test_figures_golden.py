@@ -74,11 +74,6 @@ def _experiment(name: str) -> Experiment:
 
 
 @pytest.fixture(scope="module")
-def skeleton(subject2_asf):
-    return read_asf(subject2_asf)
-
-
-@pytest.fixture(scope="module")
 def contexts(skeleton) -> dict[str, figures.FigureContext]:
     return {name: figures.FigureContext(_experiment(name), skeleton) for name in EXPERIMENTS}
 

@@ -59,11 +59,6 @@ def amc_lines(walk_amc) -> list[bytes]:
     return walk_amc.read_bytes().splitlines(keepends=True)[: 3 + 30 * 30]
 
 
-@pytest.fixture(scope="module")
-def skeleton(subject2_asf):
-    return read_asf(subject2_asf)
-
-
 @st.composite
 def mutations(draw, n_lines: int):
     """A list of (kind, line index, argument) edits."""

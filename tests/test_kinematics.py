@@ -82,14 +82,6 @@ def reference_positions(skeleton, motion) -> dict[str, np.ndarray]:
 # ----------------------------------------------------------------------------- fixtures
 
 
-@pytest.fixture(scope="module")
-def skeleton2(subject2_asf):
-    return read_asf(subject2_asf)
-
-
-@pytest.fixture(scope="module")
-def walk(walk_amc, skeleton2):
-    return read_amc(walk_amc, skeleton2)
 
 
 @pytest.fixture(scope="module")
@@ -101,15 +93,15 @@ def subject3(cmu_root):
 # ----------------------------------------------------------------------------- tests
 
 
-def test_shapes_and_names(skeleton2, walk):
-    names, positions = forward_kinematics(skeleton2, walk)
-    assert names == ["root", *skeleton2.bones] and len(names) == 31
+def test_shapes_and_names(skeleton, walk):
+    names, positions = forward_kinematics(skeleton, walk)
+    assert names == ["root", *skeleton.bones] and len(names) == 31
     assert positions.shape == (343, 31, 3) and positions.dtype == np.float64
     np.testing.assert_array_equal(positions[:, 0], walk.root[:, :3])
 
 
-def test_bone_lengths_kept_every_frame(skeleton2, walk, subject3):
-    for skeleton, motion in ((skeleton2, walk), subject3):
+def test_bone_lengths_kept_every_frame(skeleton, walk, subject3):
+    for skeleton, motion in ((skeleton, walk), subject3):
         names, positions = forward_kinematics(skeleton, motion)
         index = {n: j for j, n in enumerate(names)}
         for name, bone in skeleton.bones.items():
@@ -118,19 +110,19 @@ def test_bone_lengths_kept_every_frame(skeleton2, walk, subject3):
             np.testing.assert_allclose(span, bone.length * np.linalg.norm(bone.direction), rtol=0, atol=1e-9)
 
 
-def test_zero_pose_is_the_rest_chain(skeleton2):
-    names, positions = forward_kinematics(skeleton2, {})
+def test_zero_pose_is_the_rest_chain(skeleton):
+    names, positions = forward_kinematics(skeleton, {})
     assert positions.shape == (1, 31, 3)
     for j, name in enumerate(names[1:], start=1):
         chain = np.zeros(3)
         bone = name
         while bone != "root":
-            chain += skeleton2.bones[bone].direction * skeleton2.bones[bone].length
-            bone = skeleton2.parent[bone]
+            chain += skeleton.bones[bone].direction * skeleton.bones[bone].length
+            bone = skeleton.parent[bone]
         np.testing.assert_allclose(positions[0, j], chain, atol=1e-12)
     # Explicit zeros everywhere give the same.
-    channels = skeleton2.channels()
-    _, zero = positions_from_angles(skeleton2, channels, np.zeros((4, 56)), np.zeros((4, 6)))
+    channels = skeleton.channels()
+    _, zero = positions_from_angles(skeleton, channels, np.zeros((4, 56)), np.zeros((4, 6)))
     np.testing.assert_allclose(zero, np.broadcast_to(positions, zero.shape), atol=1e-12)
 
 
@@ -143,18 +135,18 @@ def test_against_reference_subject3(subject3):
         np.testing.assert_allclose(positions[:, j], reference[name], rtol=0, atol=1e-6, err_msg=name)
 
 
-def test_against_reference_subject2(skeleton2, walk):
+def test_against_reference_subject2(skeleton, walk):
     motion = walk
-    names, positions = forward_kinematics(skeleton2, motion)
-    reference = reference_positions(skeleton2, motion)
+    names, positions = forward_kinematics(skeleton, motion)
+    reference = reference_positions(skeleton, motion)
     for j, name in enumerate(names):
         np.testing.assert_allclose(positions[:, j], reference[name], rtol=0, atol=1e-6, err_msg=name)
 
 
-def test_feet_near_the_floor_in_a_walk(skeleton2, walk):
+def test_feet_near_the_floor_in_a_walk(skeleton, walk):
     # A physical sanity check of the convention: the toes stay below the knees and the
     # head above the pelvis in every frame of a walk.
-    names, positions = forward_kinematics(skeleton2, walk)
+    names, positions = forward_kinematics(skeleton, walk)
     y = {n: positions[:, j, 1] for j, n in enumerate(names)}
     assert (y["ltoes"] < y["lfemur"]).all() and (y["rtoes"] < y["rfemur"]).all()
     assert (y["head"] > y["root"] + 5).all()
@@ -253,26 +245,26 @@ def test_hand_computed_axis_and_dof_order(tmp_path):
     np.testing.assert_allclose(p[0, names.index("arm")], [0, 0, 2], atol=1e-12)
 
 
-def test_radians_equal_degrees(skeleton2, walk):
+def test_radians_equal_degrees(skeleton, walk):
     rad = {k: v.copy() for k, v in walk.values.items()}
     for name, v in rad.items():
         if name == "root":
             v[:, 3:] = np.radians(v[:, 3:])
         else:
             v[:] = np.radians(v)
-    _, deg_pos = forward_kinematics(skeleton2, walk)
-    _, rad_pos = forward_kinematics(skeleton2, rad, angle_unit="rad")
+    _, deg_pos = forward_kinematics(skeleton, walk)
+    _, rad_pos = forward_kinematics(skeleton, rad, angle_unit="rad")
     np.testing.assert_allclose(rad_pos, deg_pos, atol=1e-9)
 
 
-def test_positions_from_angles_matches_motion(skeleton2, walk):
-    channels = skeleton2.channels()
-    names, from_angles = positions_from_angles(skeleton2, channels, walk.angles(channels), walk.root)
-    _, from_motion = forward_kinematics(skeleton2, walk)
+def test_positions_from_angles_matches_motion(skeleton, walk):
+    channels = skeleton.channels()
+    names, from_angles = positions_from_angles(skeleton, channels, walk.angles(channels), walk.root)
+    _, from_motion = forward_kinematics(skeleton, walk)
     np.testing.assert_array_equal(from_angles, from_motion)
     # Without a root the skeleton sits at the origin, unrotated: same shape relative to the root
     # once the root rotation is undone.
-    _, centred = positions_from_angles(skeleton2, channels, walk.angles(channels))
+    _, centred = positions_from_angles(skeleton, channels, walk.angles(channels))
     np.testing.assert_array_equal(centred[:, 0], 0.0)
     r = euler_matrices("xyz", np.radians(walk.root[:, 3:]))
     relative = from_motion - from_motion[:, :1]
@@ -286,12 +278,12 @@ def test_translation_and_length_dof(tmp_path):
     np.testing.assert_allclose(p[0, names.index("arm")], [1 + 5, 2, 0], atol=1e-12)
 
 
-def test_bad_shapes(skeleton2):
+def test_bad_shapes(skeleton):
     with pytest.raises(ValueError):
-        forward_kinematics(skeleton2, {"lfemur": np.zeros((3, 2))})
+        forward_kinematics(skeleton, {"lfemur": np.zeros((3, 2))})
     with pytest.raises(ValueError):
-        forward_kinematics(skeleton2, {"lfemur": np.zeros((3, 3)), "ltibia": np.zeros((4, 1))})
+        forward_kinematics(skeleton, {"lfemur": np.zeros((3, 3)), "ltibia": np.zeros((4, 1))})
     with pytest.raises(KeyError):
-        forward_kinematics(skeleton2, {"tail": np.zeros((3, 1))})
+        forward_kinematics(skeleton, {"tail": np.zeros((3, 1))})
     with pytest.raises(KeyError):
-        positions_from_angles(skeleton2, ["tail.rx"], np.zeros((2, 1)))
+        positions_from_angles(skeleton, ["tail.rx"], np.zeros((2, 1)))

@@ -10,7 +10,9 @@ Measures, on the walk training data (``T`` frames of 56 normalised joint angles)
   scikit-learn), measured alternately in one run, best of ``repeats``;
 * ``generate_frames_per_s_single`` / ``generate_frames_per_s_batch100``: frames per
   second of the mean-field :class:`tdbn.generator.Generator` (free top layer,
-  ``gibbs_iterations`` per frame) with R = 1 and R = 100 runs;
+  ``gibbs_iterations`` per frame) with R = 1 and R = 100 streams, stepped a frame at a
+  time (hidden state and angles out every frame); ``run_frames_per_s_*`` the same
+  through ``Generator.run``, which also stores every frame of every run;
 * ``matmul_frames_per_s_batch100_bound``: 100 times the number of
   (100, 450) @ (450, 150) products per second (the dynamic-bias product of one batched
   frame; the better of BLAS's default threads and one thread), an upper bound for the
@@ -27,9 +29,11 @@ import os
 import sys
 import time
 from collections.abc import Callable
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from tdbn.crbm import ConditionalRBM
 from tdbn.generator import Generator
@@ -37,31 +41,27 @@ from tdbn.rbm import GaussianBernoulliRBM, block_mask
 
 __all__ = ["load_walk", "main", "run_benchmark"]
 
-WALK_CLIP = {
-    "name": "walk",
-    "asf": "subjects/02/02.asf",
-    "amc": "subjects/02/02_01.amc",
-    "start": 0,
-    "stop": None,
-    "sha256": None,
-}
 
+def load_walk(config: dict | None = None, data_h5: str | Path | None = "results/walk/data.h5",
+              cmu_root: str | Path | None = None):
+    """The walk's ``(normalized (T, 56), part (56,))``: from ``data.h5`` if present, else
+    built from the CMU files of the config's ``walk`` experiment (default ``config.yaml``).
 
-def load_walk(data_h5: str | Path | None = "results/walk/data.h5", cmu_root: str | Path | None = None):
-    """The walk's ``(normalized (T, 56), part (56,))``: from ``data.h5`` if present, else the CMU files.
-
-    ``cmu_root`` defaults to ``$TDBN_CMU_ROOT`` or ``../shared/data/cmu``.
+    ``cmu_root`` defaults to ``$TDBN_CMU_ROOT``, then the config's ``cmu_root``.
     """
     if data_h5 is not None and Path(data_h5).is_file():
         import h5py
 
         with h5py.File(data_h5, "r") as f:
             return np.asarray(f["normalized"], dtype=np.float64), np.asarray(f["part"], dtype=np.int64)
+    from tdbn.cmu import resolve_root
+    from tdbn.config import experiment_section, load_config
     from tdbn.dataset import build_dataset
 
-    if cmu_root is None:
-        cmu_root = os.environ.get("TDBN_CMU_ROOT") or Path("..") / "shared" / "data" / "cmu"
-    data = build_dataset(cmu_root, [WALK_CLIP], {"scheme": "none"}, 20, fps=40.0)
+    config = config or load_config("config.yaml")
+    section = experiment_section(config, "walk")
+    root = cmu_root or resolve_root(config["cmu_root"])
+    data = build_dataset(root, section["clips"], section["control"], 0, section["fps"])
     return data.normalized, data.part
 
 
@@ -130,23 +130,28 @@ def run_benchmark(
         f"{result['sklearn_rbm_epochs_per_s']:.0f} epochs/s ({result['rbm_speedup_vs_sklearn']:.2f}x)"
     )
 
-    # 3. Generation, R = 1 and R = 100, mean field, free top layer.
+    # 3. Generation, R = 1 and R = 100, mean field, free top layer. "Streams": frames
+    # stepped one at a time (hidden state and angles out each frame), as the player and
+    # any interactive use run the engine; "run": Generator.run, which also stores every
+    # frame of every run in fresh (R, T, H) arrays and decodes them at the end.
     rbm, crbm, hidden = fitted["rbm"], fitted["crbm"], fitted["hidden"]
     start_past = hidden[[2, 1, 0]][None]  # most recent first
-    for key, runs, frames in (
-        ("generate_frames_per_s_single", 1, generate_frames_single),
-        ("generate_frames_per_s_batch100", 100, generate_frames_batch),
-    ):
+    for suffix, runs, frames in (("single", 1, generate_frames_single), ("batch100", 100, generate_frames_batch)):
         say(f"generation: R = {runs}, {frames} frames, gibbs_iterations = {gibbs_iterations}, x{repeats}")
 
-        def generate():
-            generator = Generator(
-                rbm, crbm, np.repeat(start_past, runs, axis=0), gibbs_iterations=gibbs_iterations
-            )
-            generator.run(frames)
+        def engine():
+            return Generator(rbm, crbm, np.repeat(start_past, runs, axis=0), gibbs_iterations=gibbs_iterations)
 
-        result[key] = runs * frames / _best_time(generate, repeats)
-        say(f"  {key} = {result[key]:.0f}")
+        def stream():
+            generator = engine()
+            with threadpool_limits(generator.blas_threads, "blas") if generator.blas_threads else nullcontext():
+                for _ in range(frames):
+                    generator.step()
+
+        result[f"generate_frames_per_s_{suffix}"] = runs * frames / _best_time(stream, repeats)
+        result[f"run_frames_per_s_{suffix}"] = runs * frames / _best_time(lambda: engine().run(frames), repeats)
+        say(f"  streams {result[f'generate_frames_per_s_{suffix}']:.0f} frames/s, "
+            f"run {result[f'run_frames_per_s_{suffix}']:.0f} frames/s")
 
     # 4. The matmul bound of one batched frame.
     a = np.random.default_rng(seed).random((100, 3 * n_hidden))
@@ -157,8 +162,6 @@ def run_benchmark(
     def products():
         for _ in range(n_products):
             np.dot(a, b, out=out)
-
-    from threadpoolctl import threadpool_limits
 
     per_s_default = n_products / _best_time(products, repeats)
     with threadpool_limits(1, "blas"):

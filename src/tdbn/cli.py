@@ -106,8 +106,10 @@ def _run_bench(args: argparse.Namespace) -> int:
 
     from tdbn.config import load_config
 
-    gibbs = load_config(args.config)["defaults"]["generate"]["gibbs_iterations"]
-    bench.main(json_output=args.json, repeats=args.repeats, gibbs_iterations=gibbs)
+    config = load_config(args.config)
+    gibbs = config["defaults"]["generate"]["gibbs_iterations"]
+    bench.main(json_output=args.json, repeats=args.repeats, gibbs_iterations=gibbs,
+               walk=lambda: bench.load_walk(config))
     return 0
 
 

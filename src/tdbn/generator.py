@@ -20,6 +20,15 @@ __all__ = ["Generator"]
 
 _MODES = ("mean_field", "stochastic")
 
+# From this many runs on, a batch's per-frame product is large enough for BLAS threads.
+BATCH_THREADS_FROM = 32
+
+
+def past_hidden_runs(past_hidden) -> int:
+    """R of a (R, order, H) or (order, H) array of past states."""
+    shape = np.shape(past_hidden)
+    return shape[0] if len(shape) == 3 else 1
+
 
 class Generator:
     r"""Generate motion from a trained TDBN (RBM + CRBM), ``R`` runs at a time.
@@ -46,10 +55,13 @@ class Generator:
         If given, angles are de-normalised, ``x * std + mean`` (degrees).
     random_state : int, numpy.random.Generator or None
         Seed of the generator used in stochastic mode.
-    blas_threads : int or None, default=1
-        BLAS threads during :meth:`run` (``None``: leave BLAS as it is). One thread
-        is the robust choice on a small shared machine: the per-frame products are
-        small, and threads that wait on a busy core cost more than they give.
+    blas_threads : int, None or "auto", default="auto"
+        BLAS threads during :meth:`run` (``None``: leave BLAS as it is). ``"auto"``:
+        one thread for fewer than :data:`BATCH_THREADS_FROM` runs, where the per-frame
+        products are small and threads waiting on a busy core cost more than they
+        give; BLAS's own threads for larger batches, whose (R, order*H) x (order*H, H)
+        product is worth splitting (measured on 2 cores: 1 run 1 thread; 100 runs
+        170 us with 2 threads against 280 us with one).
 
     Notes
     -----
@@ -75,7 +87,7 @@ class Generator:
         gibbs_iterations: int = 10,
         normalizer=None,
         random_state=None,
-        blas_threads: int | None = 1,
+        blas_threads: int | str | None = "auto",
     ):
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
@@ -85,6 +97,8 @@ class Generator:
         self.mode = mode
         self.gibbs_iterations = int(gibbs_iterations)
         self.rng = np.random.default_rng(random_state)
+        if blas_threads == "auto":
+            blas_threads = 1 if past_hidden_runs(past_hidden) < BATCH_THREADS_FROM else None
         self.blas_threads = blas_threads
         A = crbm.autoregressive_
         self.order, self.n_hidden = A.shape[0], A.shape[1]

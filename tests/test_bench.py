@@ -1,0 +1,32 @@
+"""The benchmark prints its figures, the last line one JSON object (no speed asserted here)."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import pytest
+
+from tdbn import bench
+from tdbn.config import load_config
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def walk_data(cmu_root):
+    """The walk's normalised frames and body parts, built from the shipped config's walk clip."""
+    return bench.load_walk(load_config(REPO / "config.yaml"), data_h5=None, cmu_root=cmu_root)
+
+
+def test_bench_prints_one_json_object_last(walk_data):
+    stream = io.StringIO()
+    result = bench.main(json_output=True, walk=walk_data, repeats=1, stream=stream)
+    last = json.loads(stream.getvalue().strip().splitlines()[-1])
+    assert last == json.loads(json.dumps(result))
+    for key in ("train_walk_s", "rbm_epochs_per_s", "sklearn_rbm_epochs_per_s", "generate_frames_per_s_single",
+                "generate_frames_per_s_batch100", "matmul_frames_per_s_batch100_bound",
+                "batch100_fraction_of_bound"):
+        assert last[key] > 0, key
+

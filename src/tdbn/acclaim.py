@@ -404,7 +404,7 @@ def _read_asf(path: str, data: bytes) -> Skeleton:
     root.setdefault("position", np.zeros(3))
     root.setdefault("orientation", np.zeros(3))
 
-    children, parent = _hierarchy(path, hierarchy, bones, seen[":hierarchy"])
+    children, parent = _hierarchy(path, hierarchy, bones)
     return Skeleton(
         name=name,
         path=path,
@@ -567,8 +567,8 @@ def _finish_bone(path: str, number: int, block: dict, units: dict) -> Bone:
     )
 
 
-def _hierarchy(path: str, lines: list[tuple[int, list[str]]], bones: Mapping[str, Bone],
-               section_line: int) -> tuple[dict[str, list[str]], dict[str, str]]:
+def _hierarchy(path: str, lines: list[tuple[int, list[str]]],
+               bones: Mapping[str, Bone]) -> tuple[dict[str, list[str]], dict[str, str]]:
     children: dict[str, list[str]] = {ROOT: []}
     parent: dict[str, str] = {}
     for number, tokens in lines:

@@ -14,7 +14,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from tdbn.crbm import ConditionalRBM
-from tdbn.rbm import GaussianBernoulliRBM, logistic_
+from tdbn.rbm import GaussianBernoulliRBM
 
 __all__ = ["Generator"]
 
@@ -124,16 +124,6 @@ class Generator:
         self._h = np.empty((R, self.n_top))
         self._u_v = np.empty((R, H))
         self._u_h = np.empty((R, self.n_top))
-        # The CRBM's conditionals inlined on the hot path (the same maths as
-        # ConditionalRBM.dynamic_bias / visible_probability / top_probability, minus
-        # their per-call checks): views of its parameters, set up once.
-        self._past_flat = self._past.reshape(R, self.order * H)
-        self._A2 = crbm.autoregressive_.reshape(self.order * H, H)
-        self._b = crbm.visible_bias_
-        self._c = crbm.hidden_bias_
-        self._W = crbm.weights_
-        self._WT = crbm.weights_.T
-        self._Wv = np.empty((R, H))
         if normalizer is None:
             self._mean = self._std = None
         else:
@@ -205,11 +195,10 @@ class Generator:
 
     def _advance(self, control, clamp):
         """One frame of the CRBM: the new hidden state, shifted into the past (a view of a buffer)."""
-        stochastic = self.mode == "stochastic"
+        crbm, stochastic = self.crbm, self.mode == "stochastic"
         clamp = self._check_clamp(clamp)
-        v, h, wv = self._v, self._h, self._Wv
-        dyn = np.dot(self._past_flat, self._A2, out=self._dyn)  # b* = b + sum_k past_k A_k
-        dyn += self._b
+        v, h = self._v, self._h
+        dyn = crbm.dynamic_bias(self._past, out=self._dyn)
         if control is not None:
             control = np.asarray(control, dtype=np.float64)
             if control.shape not in ((self.n_top,), (self.n_runs, self.n_top)):
@@ -217,9 +206,7 @@ class Generator:
                     f"control must have shape ({self.n_top},) or ({self.n_runs}, {self.n_top}), "
                     f"got {control.shape}"
                 )
-            np.dot(np.broadcast_to(control, h.shape), self._WT, out=v)  # v = sigmoid(b* + W h)
-            v += dyn
-            logistic_(v)
+            crbm.visible_probability(np.broadcast_to(control, h.shape), dyn, out=v)
             if stochastic:
                 self._sample_(v, self._u_v)
             self._clamp_(v, clamp)
@@ -227,14 +214,10 @@ class Generator:
             np.copyto(v, self._past[:, 0])
             self._clamp_(v, clamp)
             for _ in range(self.gibbs_iterations):
-                np.dot(v, self._W, out=h)  # h = sigmoid(c + v W)
-                h += self._c
-                logistic_(h)
+                crbm.top_probability(v, out=h)
                 if stochastic:
                     self._sample_(h, self._u_h)
-                np.dot(h, self._WT, out=wv)  # v = sigmoid(b* + h W^T)
-                np.add(wv, dyn, out=v)
-                logistic_(v)
+                crbm.visible_probability(h, dyn, out=v)
                 if stochastic:
                     self._sample_(v, self._u_v)
                 self._clamp_(v, clamp)

@@ -45,15 +45,17 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from tdbn.acclaim import ROOT, Skeleton, values_from_angles
+from tdbn.dataset import limb_side
 from tdbn.export import RootPose, held_root
 from tdbn.files import atomic_output
 from tdbn.kinematics import forward_kinematics
 
-__all__ = ["animate", "frame_durations", "grid_shape", "choose_runs", "control_labels_from_generated", "render_frames"]
+__all__ = ["animate", "bone_classes", "frame_durations", "grid_shape", "choose_runs", "control_labels_from_generated",
+           "render_frames", "PALETTE", "FAR", "TRUNK", "NEAR"]
 
-# Palette indices.
-_WHITE, _GROUND, _TEXT, _FAR, _TRUNK, _NEAR, _BORDER = range(7)
-_PALETTE = [
+# Palette indices (the player draws with the same colours).
+WHITE, GROUND, TEXT, FAR, TRUNK, NEAR, BORDER = range(7)
+PALETTE = [
     (255, 255, 255),
     (150, 150, 150),
     (20, 20, 20),
@@ -131,23 +133,10 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
-def _bone_classes(skeleton: Skeleton) -> dict[str, int]:
-    try:
-        from tdbn.dataset import LIMB_BONES
-
-        left = set(LIMB_BONES["left_leg"]) | set(LIMB_BONES["left_arm"])
-        right = set(LIMB_BONES["right_leg"]) | set(LIMB_BONES["right_arm"])
-    except ImportError:  # pragma: no cover
-        left, right = set(), set()
-    classes = {}
-    for name in skeleton.bones:
-        if name in left or (not left and name.startswith("l") and not name.startswith("lower")):
-            classes[name] = _FAR
-        elif name in right or (not right and name.startswith("r")):
-            classes[name] = _NEAR
-        else:
-            classes[name] = _TRUNK
-    return classes
+def bone_classes(skeleton: Skeleton) -> dict[str, int]:
+    """Palette index of every bone: the far (left) limbs, the trunk, the near (right) limbs."""
+    palette = {"left": FAR, "trunk": TRUNK, "right": NEAR}
+    return {name: palette[limb_side(name)] for name in skeleton.bones}
 
 
 def _positions(skeleton: Skeleton, channels: Sequence[str], angles_tc: np.ndarray,
@@ -235,24 +224,24 @@ def render_frames(skeleton: Skeleton, channels: Sequence[str], angles: np.ndarra
         u_all[p] = x0 + panel_size / 2 + (horizontal[p] - h_mid) * scale
         w_all[p] = y0 + v_base - (vertical[p] - v_lo) * scale
 
-    classes = _bone_classes(skeleton)
-    order = [b for cls in (_FAR, _TRUNK, _NEAR) for b in skeleton.topological_order() if classes[b] == cls]
+    classes = bone_classes(skeleton)
+    order = [b for cls in (FAR, TRUNK, NEAR) for b in skeleton.topological_order() if classes[b] == cls]
     segments = [(index[skeleton.parent[b]], index[b], classes[b]) for b in order]
     head = index.get("head")
     head_parent = index[skeleton.parent["head"]] if "head" in skeleton.bones else None
     line_width = max(2, panel_size // 90)
 
-    background = Image.new("P", (width, height), _WHITE)
-    background.putpalette([c for rgb in _PALETTE for c in rgb])
+    background = Image.new("P", (width, height), WHITE)
+    background.putpalette([c for rgb in PALETTE for c in rgb])
     draw = ImageDraw.Draw(background)
     if title:
-        draw.text((width / 2, 4), title, fill=_TEXT, font=font, anchor="ma")
+        draw.text((width / 2, 4), title, fill=TEXT, font=font, anchor="ma")
     ground_w = v_base - (ground - v_lo) * scale
     for p, (x0, y0) in enumerate(offsets):
-        draw.line([(x0 + pad, y0 + ground_w), (x0 + panel_size - pad, y0 + ground_w)], fill=_GROUND, width=1)
+        draw.line([(x0 + pad, y0 + ground_w), (x0 + panel_size - pad, y0 + ground_w)], fill=GROUND, width=1)
         if len(shown) > 1:
-            draw.rectangle([x0, y0, x0 + panel_size - 1, y0 + panel_size - 1], outline=_BORDER)
-            draw.text((x0 + panel_size - 4, y0 + 3), f"run {shown[p]}", fill=_GROUND, font=font, anchor="ra")
+            draw.rectangle([x0, y0, x0 + panel_size - 1, y0 + panel_size - 1], outline=BORDER)
+            draw.text((x0 + panel_size - 4, y0 + 3), f"run {shown[p]}", fill=GROUND, font=font, anchor="ra")
 
     images = []
     for f, frame in enumerate(frames):
@@ -265,11 +254,11 @@ def render_frames(skeleton: Skeleton, channels: Sequence[str], angles: np.ndarra
             if head is not None:
                 radius = 0.45 * math.hypot(u[head] - u[head_parent], w[head] - w[head_parent]) + line_width
                 cu, cw = 0.5 * (u[head] + u[head_parent]), 0.5 * (w[head] + w[head_parent])
-                draw.ellipse([cu - radius, cw - radius, cu + radius, cw + radius], outline=_TRUNK, width=line_width)
+                draw.ellipse([cu - radius, cw - radius, cu + radius, cw + radius], outline=TRUNK, width=line_width)
             if labels is not None:
                 text = labels[shown[p], frame]
                 if text:
-                    draw.text((x0 + 5, y0 + 3), text, fill=_TEXT, font=font)
+                    draw.text((x0 + 5, y0 + 3), text, fill=TEXT, font=font)
         images.append(image)
     return images
 

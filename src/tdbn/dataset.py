@@ -48,6 +48,15 @@ def body_part(bone: str) -> int:
     return PARTS.index("trunk")
 
 
+def limb_side(bone: str) -> str:
+    """``"left"``, ``"right"`` or ``"trunk"``: which side's limbs a bone belongs to (for drawing)."""
+    if bone in LIMB_BONES["left_leg"] or bone in LIMB_BONES["left_arm"]:
+        return "left"
+    if bone in LIMB_BONES["right_leg"] or bone in LIMB_BONES["right_arm"]:
+        return "right"
+    return "trunk"
+
+
 @dataclass
 class Dataset:
     """The arrays of ``data.h5`` (see the artefact contract)."""

@@ -37,7 +37,7 @@ from sklearn.decomposition import PCA
 
 from tdbn import analysis, plots
 from tdbn.acclaim import ROOT, Skeleton, read_asf
-from tdbn.dataset import LIMB_BONES
+from tdbn.dataset import limb_side
 from tdbn.kinematics import positions_from_angles
 from tdbn.metrics import Experiment
 
@@ -108,17 +108,10 @@ def side_view(skeleton: Skeleton, channels: Sequence[str], angles_fc: np.ndarray
 
 
 def bone_segments(skeleton: Skeleton) -> list[tuple[int, int, str]]:
-    """(parent joint, bone joint, colour name) of every bone: ``left``, ``right``
-    (the limbs of :data:`tdbn.dataset.LIMB_BONES`) or ``trunk``."""
-    names = [ROOT, *skeleton.bones]
-    index = {n: i for i, n in enumerate(names)}
-    left = set(LIMB_BONES["left_leg"]) | set(LIMB_BONES["left_arm"])
-    right = set(LIMB_BONES["right_leg"]) | set(LIMB_BONES["right_arm"])
-    segments = []
-    for bone in skeleton.topological_order():
-        group = "left" if bone in left else "right" if bone in right else "trunk"
-        segments.append((index[skeleton.parent[bone]], index[bone], group))
-    return segments
+    """(parent joint, bone joint, colour name) of every bone: ``left``, ``right`` or
+    ``trunk`` (:func:`tdbn.dataset.limb_side`)."""
+    index = {n: i for i, n in enumerate([ROOT, *skeleton.bones])}
+    return [(index[skeleton.parent[bone]], index[bone], limb_side(bone)) for bone in skeleton.topological_order()]
 
 
 def switch_frame(motion: np.ndarray, to: str | None = None) -> int:

@@ -240,16 +240,16 @@ class PlayerModel:
 
     def _prepare_drawing(self, training_angles: np.ndarray) -> None:
         """Joint names, segments in drawing order, and a fixed camera from the training motion."""
-        from tdbn.animation import _FAR, _NEAR, _TRUNK, _bone_classes
+        from tdbn.animation import FAR, NEAR, TRUNK, bone_classes
         from tdbn.kinematics import positions_from_angles
 
         track = np.repeat(self.root_track, len(training_angles), axis=0)
         names, positions = positions_from_angles(self.skeleton, self.channels, training_angles, track)
         self.joint_names = list(names)
         index = {name: j for j, name in enumerate(names)}
-        classes = _bone_classes(self.skeleton)
-        code = {_FAR: 0, _TRUNK: 1, _NEAR: 2}
-        order = [b for cls in (_FAR, _TRUNK, _NEAR) for b in self.skeleton.topological_order()
+        classes = bone_classes(self.skeleton)
+        code = {FAR: 0, TRUNK: 1, NEAR: 2}
+        order = [b for cls in (FAR, TRUNK, NEAR) for b in self.skeleton.topological_order()
                  if classes[b] == cls]
         self.segments = [[index[self.skeleton.parent[b]], index[b], code[classes[b]]] for b in order]
         if "head" in index and "head" in self.skeleton.parent:
@@ -355,9 +355,9 @@ class PlayerModel:
 
     def describe(self) -> dict:
         """What ``GET /config`` answers."""
-        from tdbn.animation import _FAR, _NEAR, _PALETTE, _TRUNK
+        from tdbn.animation import FAR, NEAR, PALETTE, TRUNK
 
-        colors = ["#%02x%02x%02x" % _PALETTE[c] for c in (_FAR, _TRUNK, _NEAR)]
+        colors = ["#%02x%02x%02x" % PALETTE[c] for c in (FAR, TRUNK, NEAR)]
         levels = dict(self.section["control"].get("levels", {})) if self.scheme == "gait" else {}
         return {
             "experiment": self.experiment, "fps": self.fps, "scheme": self.scheme, "motions": self.motions,

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import os
-import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -20,7 +18,7 @@ import numpy as np
 from tdbn import analysis, artifacts
 from tdbn.crbm import ConditionalRBM
 from tdbn.dataset import PARTS, build_dataset
-from tdbn.files import atomic_output
+from tdbn.files import atomic_directory, atomic_output
 from tdbn.generator import Generator
 from tdbn.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask
 from tdbn.scenarios import compile_scenario, initial_past, scenario_seed
@@ -202,19 +200,14 @@ def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: lis
     from tdbn.metrics import Experiment, analyse as analyse_tables
 
     tables = analyse_tables(Experiment.load(data_path, generated_paths))
-    output_dir = Path(output_dir)
-    tmp = output_dir.with_name(f".{output_dir.name}.{os.getpid()}.tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    for name, table in tables.items():
-        table.to_csv(tmp / f"{name}.csv", index=False, float_format="%.6g")
-    shutil.rmtree(output_dir, ignore_errors=True)
-    os.replace(tmp, output_dir)
+    with atomic_directory(output_dir) as tmp:
+        for name, table in tables.items():
+            table.to_csv(tmp / f"{name}.csv", index=False, float_format="%.6g")
     summary = tables["summary"]
     for row in summary.itertuples():
         log(f"{section['experiment']}: {row.metric} = {row.value:.4g}"
             + (f"  (target {row.target}: {'ok' if row.ok else 'MISSED'})" if row.target else ""))
-    return output_dir
+    return Path(output_dir)
 
 
 SWEEP_METRICS = ("walk_to_run_transition_frames", "run_to_walk_transition_frames",

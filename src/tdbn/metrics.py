@@ -38,6 +38,7 @@ class Experiment:
         self.training = data["normalized"]
         self.clip_index = data["clip_index"]
         self.clip_names = [str(n) for n in data["clip_names"]]
+        self._normalized: dict[str, np.ndarray] = {}
 
     @classmethod
     def load(cls, data_path: str | Path, generated_paths: list[str | Path]) -> "Experiment":
@@ -48,8 +49,13 @@ class Experiment:
         return cls(read_artifact(data_path, "data"), generated)
 
     def normalized(self, scenario: str) -> np.ndarray:
-        """(R, T, D) generated angles of a scenario in normalised units."""
-        return (self.generated[scenario]["angles"] - self.mean) / self.std
+        """(R, T, D) generated angles of a scenario in normalised units (computed once;
+        read-only, since every analysis and figure shares it)."""
+        if scenario not in self._normalized:
+            normalized = (self.generated[scenario]["angles"] - self.mean) / self.std
+            normalized.flags.writeable = False
+            self._normalized[scenario] = normalized
+        return self._normalized[scenario]
 
     def clip(self, name: str) -> np.ndarray:
         return self.training[self.clip_index == self.clip_names.index(name)]

@@ -14,11 +14,10 @@ from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator
-from sklearn.exceptions import NotFittedError
 from scipy.linalg.blas import daxpy as _daxpy
 from threadpoolctl import threadpool_limits
 
-from tdbn.rbm import TrainingDivergedError, accumulate_product_, logistic_
+from tdbn.rbm import TrainingDivergedError, accumulate_product_, check_fitted, logistic_
 
 __all__ = ["ConditionalRBM", "TrainingDivergedError", "training_windows"]
 
@@ -250,9 +249,7 @@ class ConditionalRBM(BaseEstimator):
 
     # ------------------------------------------------------------------ inference
     def _check_fitted(self):
-        # Cheap stand-in for sklearn's check_is_fitted (these methods run per frame).
-        if not hasattr(self, "autoregressive_"):
-            raise NotFittedError(f"This {type(self).__name__} is not fitted yet: call fit first.")
+        check_fitted(self, "autoregressive_")
 
     def dynamic_bias(self, past, out=None):
         """``b* = b + sum_k past[:, k] @ A[k]``, shape (R, H).

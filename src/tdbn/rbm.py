@@ -30,6 +30,12 @@ __all__ = [
 ]
 
 
+def check_fitted(model, attribute: str) -> None:
+    """Cheap stand-in for sklearn's check_is_fitted (the models' conditionals run per frame)."""
+    if not hasattr(model, attribute):
+        raise NotFittedError(f"This {type(model).__name__} is not fitted yet: call fit first.")
+
+
 def block_mask(part_of_visible, hidden_per_part: int, n_parts: int | None = None) -> np.ndarray:
     """Block connectivity mask: visible unit ``i`` sees only the hidden units of its part.
 
@@ -297,9 +303,7 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ inference
     def _check_fitted(self):
-        # Cheap stand-in for sklearn's check_is_fitted (these methods run per frame).
-        if not hasattr(self, "weights_"):
-            raise NotFittedError(f"This {type(self).__name__} is not fitted yet: call fit first.")
+        check_fitted(self, "weights_")
 
     def transform(self, X):
         """Hidden probabilities ``p(h = 1 | v)``, shape ``(..., n_hidden)``."""

@@ -26,6 +26,7 @@ __all__ = [
     "TrainingDivergedError",
     "accumulate_product_",
     "block_mask",
+    "check_fitted",
     "logistic_",
 ]
 

@@ -51,7 +51,7 @@ def walk_amc(cmu_root: Path) -> Path:
 @pytest.fixture(scope="session")
 def skeleton(subject2_asf):
     """Subject 2's skeleton, parsed once for the session."""
-    from tdbn.acclaim import read_asf
+    from tdbn.motion.acclaim import read_asf
 
     return read_asf(subject2_asf)
 
@@ -59,6 +59,6 @@ def skeleton(subject2_asf):
 @pytest.fixture(scope="session")
 def walk(walk_amc, skeleton):
     """02_01 (the training walk) at 120 fps, parsed once for the session."""
-    from tdbn.acclaim import read_amc
+    from tdbn.motion.acclaim import read_amc
 
     return read_amc(walk_amc, skeleton)

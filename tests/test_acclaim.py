@@ -1,4 +1,4 @@
-"""Tests of tdbn.acclaim (ASF/AMC reading and writing) and its CLI handlers.
+"""Tests of tdbn.motion.acclaim (ASF/AMC reading and writing) and its CLI handlers.
 
 Bad files are copies of the real CMU files with one line changed, so every error is
 checked against the real layout: 02_01.amc has the header on lines 1-3, frame k's
@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdbn import acclaim
-from tdbn.acclaim import AcclaimError, Motion, bend_window, read_amc, read_asf, values_from_angles, write_amc
-from tdbn.commands_acclaim import add_positions, add_validate
+from tdbn.motion import acclaim
+from tdbn.motion.acclaim import AcclaimError, Motion, bend_window, read_amc, read_asf, values_from_angles, write_amc
+from tdbn.cli.acclaim import add_positions, add_validate
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -509,7 +509,7 @@ def test_validate_subprocess_no_traceback(subject2_asf, walk_amc, tmp_path):
         cmd = [sys.executable, "-m", "tdbn", "validate", str(subject2_asf), str(bad)]
     else:  # before tdbn.cli exists: the same handler through a stand-in parser
         code = (
-            "import argparse,sys;from tdbn.commands_acclaim import add_validate;"
+            "import argparse,sys;from tdbn.cli.acclaim import add_validate;"
             "p=argparse.ArgumentParser();s=p.add_subparsers();add_validate(s);"
             "a=p.parse_args(sys.argv[1:]);sys.exit(a.func(a))"
         )
@@ -521,7 +521,7 @@ def test_validate_subprocess_no_traceback(subject2_asf, walk_amc, tmp_path):
 
 def test_positions_command(subject2_asf, walk_amc, tmp_path, skeleton, walk):
     h5py = pytest.importorskip("h5py")
-    from tdbn.kinematics import forward_kinematics
+    from tdbn.motion.kinematics import forward_kinematics
 
     out = tmp_path / "out" / "positions.h5"
     status, _, err = run_cli(["positions", str(subject2_asf), str(walk_amc), "-o", str(out)])

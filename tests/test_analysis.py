@@ -1,4 +1,4 @@
-"""Tests of tdbn.analysis on constructed signals whose answers are known."""
+"""Tests of tdbn.measures.analysis on constructed signals whose answers are known."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tdbn import analysis as an
+from tdbn.measures import analysis as an
 
 FPS = 40.0
 

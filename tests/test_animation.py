@@ -1,4 +1,4 @@
-"""Tests of tdbn.animation: GIF frames, timing, size, motion, grids, labels, and the CLI."""
+"""Tests of tdbn.render.animation: GIF frames, timing, size, motion, grids, labels, and the CLI."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tdbn.acclaim import read_amc, read_asf
-from tdbn.animation import (
+from tdbn.motion.acclaim import read_amc, read_asf
+from tdbn.render.animation import (
     animate,
     choose_runs,
     control_labels_from_generated,
@@ -15,7 +15,7 @@ from tdbn.animation import (
     grid_shape,
     render_frames,
 )
-from tdbn.export import root_pose
+from tdbn.motion.export import root_pose
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from tdbn import bench
-from tdbn.config import load_config
+from tdbn.cli import bench
+from tdbn.experiments.config import load_config
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""Tests of tdbn.crbm: the conditional RBM over the RBM's hidden states.
+"""Tests of tdbn.models.crbm: the conditional RBM over the RBM's hidden states.
 
 The gradient checks run the training code's own minibatch step (``_Minibatch.cd``
 then ``_Updater`` with lr 1, no momentum, no decay) and compare the parameter change
@@ -15,8 +15,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tdbn.crbm import ConditionalRBM, _Minibatch, _Updater, training_windows
-from tdbn.rbm import TrainingDivergedError
+from tdbn.models.crbm import ConditionalRBM, _Minibatch, _Updater, training_windows
+from tdbn.models.rbm import TrainingDivergedError
 
 
 def _sigmoid(x):
@@ -238,8 +238,8 @@ def test_fit_shapes_seeds_and_params():
 def test_clamped_training_uses_the_control():
     """Past e0 leads to e1 in clip 0 (control 0) and to e2 in clip 1 (control 1).
     With order 1 only the control can tell them apart, and generation must follow it."""
-    from tdbn.generator import Generator
-    from tdbn.rbm import GaussianBernoulliRBM
+    from tdbn.models.generator import Generator
+    from tdbn.models.rbm import GaussianBernoulliRBM
 
     a, b = _two_clips()
     K2 = 4

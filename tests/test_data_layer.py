@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdbn import artifacts, cmu, dataset, stages
-from tdbn.acclaim import read_asf
+from tdbn import artifacts
+from tdbn.motion import cmu, dataset
+from tdbn.experiments import stages
+from tdbn.motion.acclaim import read_asf
 from tdbn.cli import main
-from tdbn.config import ConfigError, experiment_section, load_config, validate_config
+from tdbn.experiments.config import ConfigError, experiment_section, load_config, validate_config
 
 REPO = Path(__file__).resolve().parents[1]
 SUMS = {
@@ -72,7 +74,7 @@ def test_section_overlays_defaults_and_hashes_stably(config):
     # keys the experiment does not set come from the defaults
     assert section["crbm"]["momentum"] == config["defaults"]["crbm"]["momentum"]
     assert section["rbm"] == config["defaults"]["rbm"]
-    from tdbn.config import config_sha256
+    from tdbn.experiments.config import config_sha256
 
     assert config_sha256(section) == config_sha256(experiment_section(config, "three_motions"))
     other = experiment_section({**config, "seed": 7}, "three_motions")
@@ -195,7 +197,7 @@ def test_artifact_has_provenance_and_inputs(config, cmu_root, tmp_path):
     assert {Path(p).name for p in inputs} == {"02.asf", "02_01.amc"}
     for path, digest in inputs.items():
         assert artifacts.sha256_file(path) == digest
-    from tdbn.config import config_sha256
+    from tdbn.experiments.config import config_sha256
 
     assert data.attrs["config_sha256"] == config_sha256(section)
     assert data.attrs["schema_version"] == artifacts.SCHEMA_VERSION

@@ -1,10 +1,10 @@
-"""Tests of tdbn.export: BVH joint positions against our forward kinematics, AMC round trip.
+"""Tests of tdbn.motion.export: BVH joint positions against our forward kinematics, AMC round trip.
 
 The BVH side is read by the independent ``bvh`` package (hierarchy, offsets, channel
 lists, frame values) and turned into positions by the plain BVH forward kinematics
 below: per joint a 4x4 transform ``T(offset)`` followed by one translation or rotation
 per channel, in the order the file lists them, composed down the hierarchy. Nothing of
-tdbn.export is used there, so agreement checks the file, not the writer's own view.
+tdbn.motion.export is used there, so agreement checks the file, not the writer's own view.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from bvh import Bvh
 
-from tdbn.acclaim import ROOT, read_amc, read_asf, values_from_angles
+from tdbn.motion.acclaim import ROOT, read_amc, read_asf, values_from_angles
 from tdbn.artifacts import read_artifact
-from tdbn.export import (
+from tdbn.motion.export import (
     RootPose,
     euler_from_matrices,
     export_amc,
@@ -30,7 +30,7 @@ from tdbn.export import (
     root_pose_from_clips,
     root_pose_from_motions,
 )
-from tdbn.kinematics import euler_matrices, forward_kinematics
+from tdbn.motion.kinematics import euler_matrices, forward_kinematics
 
 # ----------------------------------------------------------------------------- reference BVH FK
 
@@ -204,7 +204,7 @@ def test_euler_continuity():
 def test_bvh_rejects_translation_dof(tmp_path, skeleton):
     from dataclasses import replace
 
-    from tdbn.acclaim import AcclaimError
+    from tdbn.motion.acclaim import AcclaimError
 
     bones = dict(skeleton.bones)
     bones["lfemur"] = replace(bones["lfemur"], dof=("rx", "ry", "tz"))
@@ -280,12 +280,12 @@ def _run(argv):
         parser.parse_args(argv)
     except SystemExit:
         # not wired into tdbn.cli yet: build a parser with our subcommands only
-        from tdbn import commands_export
+        from tdbn.cli import export as export_commands
 
         parser = argparse.ArgumentParser(prog="tdbn")
         sub = parser.add_subparsers(dest="command", required=True)
-        commands_export.add_export(sub)
-        commands_export.add_animate(sub)
+        export_commands.add_export(sub)
+        export_commands.add_animate(sub)
         args = parser.parse_args(argv)
         from tdbn.errors import user_errors
 

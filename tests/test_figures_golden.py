@@ -1,6 +1,6 @@
 """Golden-image regression tests of every figure of chapter 5 (issue 6).
 
-The figures are rendered by ``tdbn.figures.make_figures`` from the small committed
+The figures are rendered by ``tdbn.render.figures.make_figures`` from the small committed
 fixtures under ``tests/fixtures/`` (cut from a real pipeline run by
 ``tests/fixtures/make_fixtures.py``) and compared with ``tests/golden/<name>.png`` by
 ``matplotlib.testing.compare.compare_images`` at :data:`TOL`. On a mismatch the
@@ -34,10 +34,11 @@ import pytest
 from matplotlib.testing.compare import compare_images
 from matplotlib.testing.exceptions import ImageComparisonFailure
 
-from tdbn import commands_figures, figures, plots
-from tdbn.acclaim import read_asf
+from tdbn.cli import figures as figure_commands
+from tdbn.render import figures, plots
+from tdbn.motion.acclaim import read_asf
 from tdbn.artifacts import Artifact
-from tdbn.metrics import Experiment
+from tdbn.measures.metrics import Experiment
 
 HERE = Path(__file__).resolve().parent
 FIXTURES = HERE / "fixtures"
@@ -237,9 +238,9 @@ def test_render_is_byte_stable_across_processes(rendered, subject2_asf, tmp_path
     script = textwrap.dedent(f"""
         import sys
         from pathlib import Path
-        from tdbn import figures, plots
-        from tdbn.acclaim import read_asf
-        from tdbn.metrics import Experiment
+        from tdbn.render import figures, plots
+        from tdbn.motion.acclaim import read_asf
+        from tdbn.measures.metrics import Experiment
         folder = Path({str(FIXTURES / 'walk')!r})
         exp = Experiment.load(folder / "data.h5", sorted((folder / "generated").glob("*.h5")))
         ctx = figures.FigureContext(exp, read_asf({str(subject2_asf)!r}))
@@ -267,7 +268,7 @@ def test_save_figure_is_atomic_and_same_bytes(contexts, tmp_path):
 # ----------------------------------------------------------------------------
 def test_figures_command(subject2_asf, rendered, tmp_path, capsys):
     parser = argparse.ArgumentParser()
-    commands_figures.add_figures(parser.add_subparsers(dest="command"))
+    figure_commands.add_figures(parser.add_subparsers(dest="command"))
     folder = FIXTURES / "three_motions"
     args = parser.parse_args(["figures", "--data", str(folder / "data.h5"), "--generated",
                               *map(str, sorted((folder / "generated").glob("*.h5"))),

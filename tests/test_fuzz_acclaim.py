@@ -23,8 +23,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tdbn.acclaim import AcclaimError, read_amc, read_asf
-from tdbn.kinematics import forward_kinematics
+from tdbn.motion.acclaim import AcclaimError, read_amc, read_asf
+from tdbn.motion.kinematics import forward_kinematics
 
 EXAMPLES = int(os.environ.get("TDBN_FUZZ_EXAMPLES", "300"))
 FUZZ = settings(

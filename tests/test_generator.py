@@ -1,4 +1,4 @@
-"""Tests of tdbn.generator: the one streaming generation engine.
+"""Tests of tdbn.models.generator: the one streaming generation engine.
 
 Small random models (built with ``from_arrays``) check the mechanics against a plain
 reference written here; the real-data test trains the walk model with the thesis's
@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tdbn.crbm import ConditionalRBM
-from tdbn.generator import Generator
-from tdbn.rbm import GaussianBernoulliRBM, block_mask
+from tdbn.models.crbm import ConditionalRBM
+from tdbn.models.generator import Generator
+from tdbn.models.rbm import GaussianBernoulliRBM, block_mask
 
 ORDER, H, K2, NV = 3, 12, 3, 5
 
@@ -203,7 +203,7 @@ def _dominant_period(x: np.ndarray, fps: float, max_lag: int = 160) -> float:
 
 
 def test_real_walk_generates_a_sustained_walking_cycle(cmu_root):
-    from tdbn.dataset import build_dataset
+    from tdbn.motion.dataset import build_dataset
 
     clip = dict(name="walk", asf="subjects/02/02.asf", amc="subjects/02/02_01.amc", start=0, stop=None, sha256=None)
     data = build_dataset(cmu_root, [clip], {"scheme": "none"}, 20, fps=40.0)

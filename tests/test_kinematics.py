@@ -1,4 +1,4 @@
-"""Tests of tdbn.kinematics against hand-worked poses and an independent reference.
+"""Tests of tdbn.motion.kinematics against hand-worked poses and an independent reference.
 
 The reference below follows the Acclaim specification literally: row vectors
 (``v' = v M``), 4x4 homogeneous matrices, one frame at a time, ``L = C^-1 M C`` with
@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdbn.acclaim import read_amc, read_asf
-from tdbn.kinematics import euler_matrices, forward_kinematics, positions_from_angles
+from tdbn.motion.acclaim import read_amc, read_asf
+from tdbn.motion.kinematics import euler_matrices, forward_kinematics, positions_from_angles
 
 
 # ----------------------------------------------------------------------------- reference

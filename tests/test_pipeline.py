@@ -154,7 +154,7 @@ def test_stage_killed_while_writing_leaves_nothing_and_is_remade(cmu_root, tmp_p
     snakemake(tmp_path, cmu_root, "results/walk_run/crbm.h5")
     section = json.loads(subprocess.run(
         [sys.executable, "-c", (
-            "import json,sys,yaml; from tdbn.config import experiment_section, validate_config;"
+            "import json,sys,yaml; from tdbn.experiments.config import experiment_section, validate_config;"
             "c=yaml.safe_load(open(sys.argv[1])); print(json.dumps(experiment_section(c,'walk_run')))"
         ), str(REPO / "config.yaml")], capture_output=True, text=True, check=True).stdout)
     # a big sweep, so that writing takes long enough to be caught in the act

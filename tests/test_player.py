@@ -1,7 +1,7 @@
-"""The live player (tdbn.player): its HTTP protocol without a browser, then the page in headless Chromium.
+"""The live player (tdbn.render.player): its HTTP protocol without a browser, then the page in headless Chromium.
 
 API tests train a tiny model into a temporary folder (a few epochs through
-``tdbn.stages``). The browser test needs a trained model (it checks that the pose
+``tdbn.experiments.stages``). The browser test needs a trained model (it checks that the pose
 follows the click): it copies ``results/three_motions`` of the checkout if it is
 complete and made with the current config, else trains it with
 ``snakemake results/three_motions/crbm.h5`` in a temporary workdir (what CI does:
@@ -27,9 +27,10 @@ import numpy as np
 import pytest
 import yaml
 
-from tdbn import artifacts, stages
-from tdbn.config import config_sha256
-from tdbn.player import (
+from tdbn import artifacts
+from tdbn.experiments import stages
+from tdbn.experiments.config import config_sha256
+from tdbn.render.player import (
     PlayerError,
     PlayerModel,
     PlayerServer,
@@ -245,7 +246,7 @@ def test_loopback_hosts_accepted():
 
 
 def test_command_refuses_non_loopback_host(capsys):
-    from tdbn.commands_player import main
+    from tdbn.cli.player import main
 
     assert main(["--experiment", "three_motions", "--host", "0.0.0.0", "--port", "0"]) == 1
     assert "not a loopback address" in capsys.readouterr().err
@@ -405,12 +406,12 @@ def test_gait_experiment_takes_a_level(tiny, cmu_root):
 
 
 class PlayerProcess:
-    """``python -m tdbn.commands_player`` on a free loopback port."""
+    """``python -m tdbn.cli.player`` on a free loopback port."""
 
     def __init__(self, results: Path, cmu_root: Path, experiment: str = "three_motions", configs=(CONFIG,)):
         env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root), "PYTHONUNBUFFERED": "1"}
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "tdbn.commands_player", "--experiment", experiment, "--results", str(results),
+            [sys.executable, "-m", "tdbn.cli.player", "--experiment", experiment, "--results", str(results),
              "--port", "0", "--configfile", *map(str, configs)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
         )

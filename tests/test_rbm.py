@@ -1,4 +1,4 @@
-"""Tests of tdbn.rbm: the block-sparse Gaussian-Bernoulli RBM.
+"""Tests of tdbn.models.rbm: the block-sparse Gaussian-Bernoulli RBM.
 
 The gradient check runs the training code's own minibatch step (``_Minibatch`` then
 ``_Updater`` with zero momentum and decay) and compares the parameter change with a
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
-from tdbn.rbm import (
+from tdbn.models.rbm import (
     GaussianBernoulliRBM,
     TrainingDivergedError,
     _Minibatch,
@@ -265,7 +265,7 @@ def test_verbose_shows_progress_on_stderr(capsys):
 
 
 def test_real_walk_rbm_reconstructs_the_walk(cmu_root):
-    from tdbn.dataset import build_dataset
+    from tdbn.motion.dataset import build_dataset
 
     clip = dict(name="walk", asf="subjects/02/02.asf", amc="subjects/02/02_01.amc", start=0, stop=None, sha256=None)
     data = build_dataset(cmu_root, [clip], {"scheme": "none"}, 20, fps=40.0)

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdbn.config import control_unit_variants, experiment_section, load_config
-from tdbn.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed, segment_starts
+from tdbn.experiments.config import control_unit_variants, experiment_section, load_config
+from tdbn.experiments.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed, segment_starts
 
 REPO = Path(__file__).resolve().parents[1]
 

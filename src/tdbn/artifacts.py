@@ -32,7 +32,7 @@ import h5py
 import numpy as np
 
 from tdbn import __version__
-from tdbn.config import config_sha256
+from tdbn.experiments.config import config_sha256
 from tdbn.files import atomic_output
 
 SCHEMA_VERSION = 1

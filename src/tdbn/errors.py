@@ -14,12 +14,12 @@ class TrainingDivergedError(ValueError):
 
 def user_errors() -> tuple[type[BaseException], ...]:
     """Every typed error of the library (imported here, late, to keep start-up light)."""
-    from tdbn.acclaim import AcclaimError
+    from tdbn.motion.acclaim import AcclaimError
     from tdbn.artifacts import ArtifactError
-    from tdbn.cmu import DataSourceError
-    from tdbn.config import ConfigError
-    from tdbn.dataset import DatasetError
-    from tdbn.scenarios import ScenarioError
+    from tdbn.motion.cmu import DataSourceError
+    from tdbn.experiments.config import ConfigError
+    from tdbn.motion.dataset import DatasetError
+    from tdbn.experiments.scenarios import ScenarioError
 
     return (AcclaimError, ArtifactError, DataSourceError, ConfigError, DatasetError, ScenarioError,
             TrainingDivergedError)

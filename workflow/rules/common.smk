@@ -3,9 +3,9 @@
 import json
 import os
 
-from tdbn.cmu import file_url, pinned_checksums, resolve_root
-from tdbn.figures import figure_names
-from tdbn.config import canonical_json, control_unit_variants, experiment_section
+from tdbn.motion.cmu import file_url, pinned_checksums, resolve_root
+from tdbn.render.figures import figure_names
+from tdbn.experiments.config import canonical_json, control_unit_variants, experiment_section
 
 EXPERIMENTS = list(config["experiments"])
 

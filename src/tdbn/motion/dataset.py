@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from tdbn import acclaim, cmu
+from tdbn.motion import acclaim, cmu
 
 PARTS = ("left_leg", "right_leg", "left_arm", "right_arm", "trunk")
 

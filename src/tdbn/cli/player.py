@@ -1,4 +1,4 @@
-"""CLI handler for ``play``: the live player (see :mod:`tdbn.player`).
+"""CLI handler for ``play``: the live player (see :mod:`tdbn.render.player`).
 
 ``tdbn.cli`` registers it with ``add_play(subparsers)``; it sets ``func`` so that
 ``args.func(args)`` runs :func:`run_play` and returns the exit status.
@@ -9,7 +9,7 @@
 
 ``--port 0`` picks a free port. The URL is printed on stdout as the line
 ``tdbn play: serving <experiment> at http://HOST:PORT/``; Ctrl-C stops the server.
-Until ``tdbn.cli`` has it, ``python -m tdbn.commands_player ...`` runs the same command.
+Until ``tdbn.cli`` has it, ``python -m tdbn.cli.player ...`` runs the same command.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ def add_play(subparsers) -> argparse.ArgumentParser:
 def run_play(args: argparse.Namespace) -> int:
     from threadpoolctl import threadpool_limits
 
-    from tdbn.player import PlayerError, PlayerModel, PlayerServer, check_loopback
+    from tdbn.render.player import PlayerError, PlayerModel, PlayerServer, check_loopback
 
     try:
         check_loopback(args.host)  # refuse before loading anything
@@ -87,10 +87,10 @@ def run_play(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m tdbn.commands_player``: the ``play`` command on its own."""
+    """``python -m tdbn.cli.player``: the ``play`` command on its own."""
     from tdbn.errors import user_errors
 
-    parser = argparse.ArgumentParser(prog="tdbn play", description="Serve the live player (see tdbn.player).")
+    parser = argparse.ArgumentParser(prog="tdbn play", description="Serve the live player (see tdbn.render.player).")
     _add_arguments(parser)
     parser.set_defaults(_parser=parser)
     args = parser.parse_args(argv)

@@ -28,7 +28,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from tdbn.acclaim import ROOT, Motion, Skeleton, values_from_angles
+from tdbn.motion.acclaim import ROOT, Motion, Skeleton, values_from_angles
 
 __all__ = ["forward_kinematics", "positions_from_angles", "rotation_matrices", "euler_matrices"]
 

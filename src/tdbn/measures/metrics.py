@@ -1,7 +1,7 @@
 """Every claim of chapter 5 as numbers: the analysis of one experiment's artefacts.
 
 Reads ``data.h5`` and ``generated/*.h5`` of an experiment, composes the pure
-functions of :mod:`tdbn.analysis` and returns tables: one ``summary`` table of
+functions of :mod:`tdbn.measures.analysis` and returns tables: one ``summary`` table of
 ``metric, value, target, ok`` rows (what the issue notes quote) and detail
 tables (one row per run, per level, ...). All distances are RMS over channels in
 normalised angle space; frames are at the model rate.
@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from tdbn import analysis
+from tdbn.measures import analysis
 from tdbn.artifacts import Artifact, read_artifact
-from tdbn.scenarios import segment_starts
+from tdbn.experiments.scenarios import segment_starts
 
 # The training motions are short (1.5 to 3 cycles), so generated periods are
 # compared after a settling transient and over a long stretch.

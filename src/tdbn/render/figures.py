@@ -3,11 +3,11 @@
 >>> make_figures("results/walk_run", asf_path, "results/walk_run/figures")   # doctest: +SKIP
 
 :func:`make_figures` loads ``data.h5`` and ``generated/*.h5`` (through
-:class:`tdbn.metrics.Experiment`), fits a PCA on the experiment's normalised
+:class:`tdbn.measures.metrics.Experiment`), fits a PCA on the experiment's normalised
 TRAINING frames and writes each figure of :data:`FIGURES` whose scenarios were
 generated: ``fig5_1.png`` ... ``fig5_10.png``. This module turns artefacts into
 arrays (projections, forward kinematics, switch frames, labels by
-:mod:`tdbn.analysis`); :mod:`tdbn.plots` draws them.
+:mod:`tdbn.measures.analysis`); :mod:`tdbn.render.plots` draws them.
 
 Conventions
 -----------
@@ -35,11 +35,12 @@ import numpy as np
 from matplotlib.figure import Figure
 from sklearn.decomposition import PCA
 
-from tdbn import analysis, plots
-from tdbn.acclaim import ROOT, Skeleton, read_asf
-from tdbn.dataset import limb_side
-from tdbn.kinematics import positions_from_angles
-from tdbn.metrics import Experiment
+from tdbn.measures import analysis
+from tdbn.render import plots
+from tdbn.motion.acclaim import ROOT, Skeleton, read_asf
+from tdbn.motion.dataset import limb_side
+from tdbn.motion.kinematics import positions_from_angles
+from tdbn.measures.metrics import Experiment
 
 __all__ = [
     "FIGURES",
@@ -109,7 +110,7 @@ def side_view(skeleton: Skeleton, channels: Sequence[str], angles_fc: np.ndarray
 
 def bone_segments(skeleton: Skeleton) -> list[tuple[int, int, str]]:
     """(parent joint, bone joint, colour name) of every bone: ``left``, ``right`` or
-    ``trunk`` (:func:`tdbn.dataset.limb_side`)."""
+    ``trunk`` (:func:`tdbn.motion.dataset.limb_side`)."""
     index = {n: i for i, n in enumerate([ROOT, *skeleton.bones])}
     return [(index[skeleton.parent[bone]], index[bone], limb_side(bone)) for bone in skeleton.topological_order()]
 

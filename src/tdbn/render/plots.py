@@ -1,7 +1,7 @@
 """The figures of chapter 5 as pure functions: arrays in, a matplotlib Figure out.
 
 Nothing here reads artefacts, fits a PCA or runs kinematics (that is
-:mod:`tdbn.figures`); nothing touches pyplot's global state. Every figure is a
+:mod:`tdbn.render.figures`); nothing touches pyplot's global state. Every figure is a
 :class:`matplotlib.figure.Figure` with an Agg canvas, built inside
 :func:`style_context` so that the one fixed :class:`Style` (fonts, sizes, dpi, line
 widths, colours, hinting) decides every pixel, whatever the user's matplotlibrc says;

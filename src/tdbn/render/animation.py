@@ -5,9 +5,9 @@
 
 Conventions
 -----------
-* Root: the one of :mod:`tdbn.export` (the AMC/BVH export): the figure is held at
+* Root: the one of :mod:`tdbn.motion.export` (the AMC/BVH export): the figure is held at
   ``TX = TZ = 0``, the mean training pelvis height, the mean pelvis tilt and no heading
-  (pass a :class:`~tdbn.export.RootPose`), so it walks in place facing ``+z``. A
+  (pass a :class:`~tdbn.motion.export.RootPose`), so it walks in place facing ``+z``. A
   ``(T, 6)`` root track is drawn as given; None puts the root at the origin.
 * Camera: fixed and orthographic, from the figure's right side (``view="side"``):
   ``z`` (forward) to the right, ``y`` up, so walking legs swing left and right in the
@@ -44,11 +44,11 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from tdbn.acclaim import ROOT, Skeleton, values_from_angles
-from tdbn.dataset import limb_side
-from tdbn.export import RootPose, held_root
+from tdbn.motion.acclaim import ROOT, Skeleton, values_from_angles
+from tdbn.motion.dataset import limb_side
+from tdbn.motion.export import RootPose, held_root
 from tdbn.files import atomic_output
-from tdbn.kinematics import forward_kinematics
+from tdbn.motion.kinematics import forward_kinematics
 
 __all__ = ["animate", "bone_classes", "frame_durations", "grid_shape", "choose_runs", "control_labels_from_generated",
            "render_frames", "PALETTE", "FAR", "TRUNK", "NEAR"]
@@ -272,7 +272,7 @@ def animate(path: str | os.PathLike, skeleton: Skeleton, channels: Sequence[str]
 
     ``angles`` (T, C) or (R, T, C) degrees, one column per ``channels`` entry, at ``fps``.
     ``control_labels`` (T,) or (R, T) text shown in each panel's corner. ``root``: a
-    :class:`~tdbn.export.RootPose` held still (the export convention), a (T, 6) track
+    :class:`~tdbn.motion.export.RootPose` held still (the export convention), a (T, 6) track
     in ``root_order`` (one run), or None (origin). ``stride``/``max_frames`` thin and cap
     the frames; ``runs``/``max_panels`` choose the panels of several runs;
     ``panel_size`` in pixels (default 360 for one run, 240 up to 4, else 200);

@@ -7,7 +7,7 @@
         --asf <cmu_root>/subjects/02/02.asf --output results/<exp>/figures
 
 Writes ``fig5_<N>.png`` for every figure whose scenarios are among ``--generated``
-(see :data:`tdbn.figures.FIGURES`; :func:`tdbn.figures.figure_names` gives the list
+(see :data:`tdbn.render.figures.FIGURES`; :func:`tdbn.render.figures.figure_names` gives the list
 for a set of scenario names, e.g. for a Snakemake rule's outputs) and prints each path.
 Without ``--generated`` the ``generated/*.h5`` beside ``data.h5`` are used.
 """
@@ -37,7 +37,7 @@ def add_figures(subparsers) -> argparse.ArgumentParser:
 
 
 def run_figures(args: argparse.Namespace) -> int:
-    from tdbn.figures import make_figures
+    from tdbn.render.figures import make_figures
 
     for path in make_figures(args.data, args.asf, args.output, generated=args.generated, only=args.only):
         print(path)

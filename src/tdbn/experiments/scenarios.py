@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from tdbn.dataset import PARTS, control_vector
+from tdbn.motion.dataset import PARTS, control_vector
 
 
 class ScenarioError(ValueError):

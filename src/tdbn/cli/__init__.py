@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from tdbn import __version__
-from tdbn.config import section_argument
+from tdbn.experiments.config import section_argument
 
 
 def _run_inspect(args: argparse.Namespace) -> int:
@@ -26,7 +26,7 @@ def _run_inspect(args: argparse.Namespace) -> int:
 
 
 def _run_fetch(args: argparse.Namespace) -> int:
-    from tdbn import cmu
+    from tdbn.motion import cmu
 
     if not args.sha256:
         raise cmu.DataSourceError(f"{args.output}: no SHA-256 is pinned for this file in the config")
@@ -36,7 +36,7 @@ def _run_fetch(args: argparse.Namespace) -> int:
 
 
 def _run_stage(args: argparse.Namespace) -> int:
-    from tdbn import stages
+    from tdbn.experiments import stages
 
     return stages.run(args)
 
@@ -56,14 +56,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tdbn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    from tdbn import commands_acclaim, commands_export, commands_figures, commands_player
+    from tdbn.cli import acclaim, export, figures, player
 
-    commands_acclaim.add_validate(sub)
-    commands_acclaim.add_positions(sub)
-    commands_export.add_export(sub)
-    commands_export.add_animate(sub)
-    commands_figures.add_figures(sub)
-    commands_player.add_play(sub)
+    acclaim.add_validate(sub)
+    acclaim.add_positions(sub)
+    export.add_export(sub)
+    export.add_animate(sub)
+    figures.add_figures(sub)
+    player.add_play(sub)
 
     inspect = sub.add_parser("inspect", help="print an HDF5 file's provenance, groups, datasets and attributes")
     inspect.add_argument("files", nargs="+")
@@ -102,9 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run_bench(args: argparse.Namespace) -> int:
-    from tdbn import bench
+    from tdbn.cli import bench
 
-    from tdbn.config import load_config
+    from tdbn.experiments.config import load_config
 
     config = load_config(args.config)
     gibbs = config["defaults"]["generate"]["gibbs_iterations"]
@@ -114,7 +114,7 @@ def _run_bench(args: argparse.Namespace) -> int:
 
 
 def _run_sweep_table(args: argparse.Namespace) -> int:
-    from tdbn import stages
+    from tdbn.experiments import stages
 
     stages.sweep_table(args.metrics, args.output)
     return 0

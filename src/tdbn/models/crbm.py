@@ -17,7 +17,7 @@ from sklearn.base import BaseEstimator
 from scipy.linalg.blas import daxpy as _daxpy
 from threadpoolctl import threadpool_limits
 
-from tdbn.rbm import TrainingDivergedError, accumulate_product_, check_fitted, logistic_
+from tdbn.models.rbm import TrainingDivergedError, accumulate_product_, check_fitted, logistic_
 
 __all__ = ["ConditionalRBM", "TrainingDivergedError", "training_windows"]
 
@@ -193,7 +193,7 @@ class ConditionalRBM(BaseEstimator):
     i.e. ``-d/dθ [F(v0) - F(v1)]`` (free) or ``-d/dθ [E(v0, control) - F(v1)]``
     (clamped) with ``v1`` held fixed. Updates use
     momentum and L2 weight decay on ``W`` and ``A`` (not on biases), exactly as in
-    :class:`tdbn.rbm.GaussianBernoulliRBM`. Initialisation: ``W`` and ``A``
+    :class:`tdbn.models.rbm.GaussianBernoulliRBM`. Initialisation: ``W`` and ``A``
     ``~ N(0, 0.01^2)`` (drawn in that order), biases 0; per epoch one permutation of
     the training windows and one call for all uniforms (``cd_k`` per window and top
     unit, drawn also when clamped training needs fewer).
@@ -207,7 +207,7 @@ class ConditionalRBM(BaseEstimator):
         Number of past states the dynamic bias depends on (at least 1).
     learning_rate, momentum, weight_decay, batch_size, n_epochs, cd_k, random_state,
     verbose, max_error
-        As in :class:`tdbn.rbm.GaussianBernoulliRBM` (``n_epochs`` defaults to 100).
+        As in :class:`tdbn.models.rbm.GaussianBernoulliRBM` (``n_epochs`` defaults to 100).
 
     Attributes
     ----------

@@ -3,8 +3,8 @@
 ``tdbn.cli`` registers them with ``add_export(subparsers)`` and
 ``add_animate(subparsers)``; each sets ``func`` so that ``args.func(args)`` runs it and
 returns the exit status. Errors the user can act on are raised typed
-(:class:`~tdbn.acclaim.AcclaimError`, :class:`~tdbn.artifacts.ArtifactError`,
-:class:`~tdbn.cmu.DataSourceError`), for the cli to print as one ``error:`` line.
+(:class:`~tdbn.motion.acclaim.AcclaimError`, :class:`~tdbn.artifacts.ArtifactError`,
+:class:`~tdbn.motion.cmu.DataSourceError`), for the cli to print as one ``error:`` line.
 
     python -m tdbn export ASF AMC --bvh OUT.bvh [--fps 120]
     python -m tdbn export --generated G.h5 --data data.h5 --asf ASF [--amc OUT.amc] [--bvh OUT.bvh]
@@ -13,7 +13,7 @@ returns the exit status. Errors the user can act on are raised typed
     python -m tdbn animate --generated G.h5 --data data.h5 --asf ASF -o OUT.gif [--stride 1]
                            [--max-frames N] [--max-panels 9] [ROOT]
 
-Generated motion carries no root; ROOT says where to hold it (see :mod:`tdbn.export`):
+Generated motion carries no root; ROOT says where to hold it (see :mod:`tdbn.motion.export`):
 ``--section JSON --root CMU_ROOT`` (the pipeline's way: the mean pelvis height and tilt
 of the experiment's exact training frames), or ``--root-height H [--root-rotation RX
 RY RZ]``, or neither: the AMC files recorded as inputs of ``data.h5``, every frame at
@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tdbn.acclaim import read_amc, read_asf
+from tdbn.motion.acclaim import read_amc, read_asf
 from tdbn.artifacts import ArtifactError, read_artifact
-from tdbn.config import section_argument
-from tdbn.export import RootPose, export_amc, export_bvh, root_pose_from_clips, root_pose_from_motions
+from tdbn.experiments.config import section_argument
+from tdbn.motion.export import RootPose, export_amc, export_bvh, root_pose_from_clips, root_pose_from_motions
 
 __all__ = ["add_export", "run_export", "add_animate", "run_animate"]
 
@@ -42,7 +42,7 @@ def _add_sources(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", help="results/<exp>/data.h5 (channels, fps, clip names)")
     p.add_argument("--asf", help="the experiment's ASF skeleton (with --generated)")
     p.add_argument("--fps", type=float, default=120.0, help="frame rate of a converted AMC (default 120)")
-    root = p.add_argument_group("root of generated motion (held still; see tdbn.export)")
+    root = p.add_argument_group("root of generated motion (held still; see tdbn.motion.export)")
     root.add_argument("--section", type=section_argument, help="the experiment's config section (JSON): its clips")
     root.add_argument("--root", help="CMU root holding the section's clips (default $TDBN_CMU_ROOT, the config's)")
     root.add_argument("--root-height", type=float, help="hold the root at this TY")
@@ -134,7 +134,7 @@ def _load(args) -> _Loaded:
         loaded.runs = angles.shape[0]
         loaded.fps = float(data.attrs.get("fps", 40.0))
         loaded.root = _root_for_generated(args, skeleton, data)
-        from tdbn.animation import control_labels_from_generated
+        from tdbn.render.animation import control_labels_from_generated
 
         loaded.labels = control_labels_from_generated(generated.datasets, [str(c) for c in data["clip_names"]])
         try:
@@ -171,7 +171,7 @@ def _root_for_generated(args, skeleton, data) -> RootPose:
     fps = float(data.attrs.get("fps", 40.0))
     source_fps = float(data.attrs.get("source_fps", 120.0))
     if args.section is not None:
-        from tdbn import cmu
+        from tdbn.motion import cmu
 
         clips = args.section.get("clips")
         if not clips:
@@ -233,7 +233,7 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_animate(args: argparse.Namespace) -> int:
-    from tdbn.animation import animate, choose_runs
+    from tdbn.render.animation import animate, choose_runs
 
     loaded = _load(args)
     if args.generated:

@@ -13,8 +13,8 @@ from contextlib import nullcontext
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from tdbn.crbm import ConditionalRBM
-from tdbn.rbm import GaussianBernoulliRBM
+from tdbn.models.crbm import ConditionalRBM
+from tdbn.models.rbm import GaussianBernoulliRBM
 
 __all__ = ["Generator"]
 

@@ -9,7 +9,7 @@ Measures, on the walk training data (``T`` frames of 56 normalised joint angles)
   150 hidden), batch size, learning rate and epochs (the data scaled to [0, 1] for
   scikit-learn), measured alternately in one run, best of ``repeats``;
 * ``generate_frames_per_s_single`` / ``generate_frames_per_s_batch100``: frames per
-  second of the mean-field :class:`tdbn.generator.Generator` (free top layer,
+  second of the mean-field :class:`tdbn.models.generator.Generator` (free top layer,
   ``gibbs_iterations`` per frame) with R = 1 and R = 100 streams, stepped a frame at a
   time (hidden state and angles out every frame); ``run_frames_per_s_*`` the same
   through ``Generator.run``, which also stores every frame of every run;
@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from tdbn.crbm import ConditionalRBM
-from tdbn.generator import Generator
-from tdbn.rbm import GaussianBernoulliRBM, block_mask
+from tdbn.models.crbm import ConditionalRBM
+from tdbn.models.generator import Generator
+from tdbn.models.rbm import GaussianBernoulliRBM, block_mask
 
 __all__ = ["load_walk", "main", "run_benchmark"]
 
@@ -54,9 +54,9 @@ def load_walk(config: dict | None = None, data_h5: str | Path | None = "results/
 
         with h5py.File(data_h5, "r") as f:
             return np.asarray(f["normalized"], dtype=np.float64), np.asarray(f["part"], dtype=np.int64)
-    from tdbn.cmu import resolve_root
-    from tdbn.config import experiment_section, load_config
-    from tdbn.dataset import build_dataset
+    from tdbn.motion.cmu import resolve_root
+    from tdbn.experiments.config import experiment_section, load_config
+    from tdbn.motion.dataset import build_dataset
 
     config = config or load_config("config.yaml")
     section = experiment_section(config, "walk")

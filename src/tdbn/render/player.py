@@ -1,7 +1,7 @@
 """The live player: a stick figure generated frame by frame, its next motion chosen by the user.
 
 ``python -m tdbn play --experiment three_motions`` serves a page on the loopback
-address. Every page connection gets its own :class:`~tdbn.generator.Generator`,
+address. Every page connection gets its own :class:`~tdbn.models.generator.Generator`,
 stepped on the server at the model rate (40 fps) and streamed to the page as
 Server-Sent Events; the buttons (one per motion of the experiment's control; for the
 gait scheme also a slider for g) POST the next control, which the generator uses from
@@ -136,7 +136,7 @@ def default_config_path() -> Path:
     here = Path("config.yaml")
     if here.is_file():
         return here
-    from tdbn.config import SCHEMA_PATH
+    from tdbn.experiments.config import SCHEMA_PATH
 
     return SCHEMA_PATH.parents[2] / "config.yaml"
 
@@ -145,7 +145,7 @@ def load_section(experiment: str, config_files: list[str | Path] | None = None) 
     """(config, the experiment's section) from ``config.yaml`` and overlays, as Snakemake merges them."""
     import yaml
 
-    from tdbn.config import ConfigError, experiment_section, load_config, validate_config
+    from tdbn.experiments.config import ConfigError, experiment_section, load_config, validate_config
 
     files = [Path(p) for p in (config_files or [default_config_path()])]
     config = load_config(files[0])
@@ -191,11 +191,12 @@ class PlayerModel:
     def load(cls, experiment: str, results: str | Path = "results", config_files=None,
              cmu_root: str | None = None, mode: str | None = None, seed: int | None = None) -> PlayerModel:
         """Read ``<results>/<experiment>/{data,hidden,rbm,crbm}.h5``, the config and the ASF skeleton."""
-        from tdbn import artifacts, cmu
-        from tdbn.acclaim import read_asf
-        from tdbn.config import config_sha256
-        from tdbn.export import held_root, root_pose_from_clips
-        from tdbn.stages import load_crbm, load_rbm
+        from tdbn import artifacts
+        from tdbn.motion import cmu
+        from tdbn.motion.acclaim import read_asf
+        from tdbn.experiments.config import config_sha256
+        from tdbn.motion.export import held_root, root_pose_from_clips
+        from tdbn.models.trained import load_crbm, load_rbm
 
         config, section = load_section(experiment, config_files)
         base = Path(results) / experiment
@@ -240,8 +241,8 @@ class PlayerModel:
 
     def _prepare_drawing(self, training_angles: np.ndarray) -> None:
         """Joint names, segments in drawing order, and a fixed camera from the training motion."""
-        from tdbn.animation import FAR, NEAR, TRUNK, bone_classes
-        from tdbn.kinematics import positions_from_angles
+        from tdbn.render.animation import FAR, NEAR, TRUNK, bone_classes
+        from tdbn.motion.kinematics import positions_from_angles
 
         track = np.repeat(self.root_track, len(training_angles), axis=0)
         names, positions = positions_from_angles(self.skeleton, self.channels, training_angles, track)
@@ -312,7 +313,7 @@ class PlayerModel:
         return {"motion": motion}
 
     def control_vector(self, control: dict | None) -> np.ndarray | None:
-        from tdbn.dataset import control_vector
+        from tdbn.motion.dataset import control_vector
 
         if control is None:
             return None
@@ -332,8 +333,8 @@ class PlayerModel:
 
     # ------------------------------------------------------------------ frames
     def new_generator(self, control: dict | None, random_state=None):
-        from tdbn.generator import Generator
-        from tdbn.scenarios import compile_scenario, initial_past
+        from tdbn.models.generator import Generator
+        from tdbn.experiments.scenarios import compile_scenario, initial_past
 
         start = self.start_clip(control)
         scenario = compile_scenario("play", {"start": start, "seconds": 1.0 / self.fps}, self.section)
@@ -344,8 +345,8 @@ class PlayerModel:
 
     def draw(self, normalized_angles: np.ndarray) -> tuple[list[list[float]], str]:
         """Side-view joint positions ``[[z, y], ...]`` and the label of one normalised frame (1, 56)."""
-        from tdbn.analysis import label_frames
-        from tdbn.kinematics import positions_from_angles
+        from tdbn.measures.analysis import label_frames
+        from tdbn.motion.kinematics import positions_from_angles
 
         degrees = normalized_angles * self.std + self.mean
         _, positions = positions_from_angles(self.skeleton, self.channels, degrees, self.root_track)
@@ -355,7 +356,7 @@ class PlayerModel:
 
     def describe(self) -> dict:
         """What ``GET /config`` answers."""
-        from tdbn.animation import FAR, NEAR, PALETTE, TRUNK
+        from tdbn.render.animation import FAR, NEAR, PALETTE, TRUNK
 
         colors = ["#%02x%02x%02x" % PALETTE[c] for c in (FAR, TRUNK, NEAR)]
         levels = dict(self.section["control"].get("levels", {})) if self.scheme == "gait" else {}
@@ -426,7 +427,7 @@ class Session:
 
 def page_html() -> bytes:
     """The player's page (``tdbn/player.html``, package data)."""
-    return resources.files("tdbn").joinpath("player.html").read_bytes()
+    return resources.files("tdbn.render").joinpath("player.html").read_bytes()
 
 
 class PlayerServer(ThreadingHTTPServer):

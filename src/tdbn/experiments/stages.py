@@ -1,6 +1,6 @@
 """The pipeline stages: read the previous artefacts, call the library, write one artefact.
 
-Each function takes the experiment's config section (see :mod:`tdbn.config`) and
+Each function takes the experiment's config section (see :mod:`tdbn.experiments.config`) and
 paths, and is what one Snakemake rule runs (through ``python -m tdbn <stage>``).
 Progress goes to stderr, which the rule sends to its log file.
 """
@@ -15,13 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from tdbn import analysis, artifacts
-from tdbn.crbm import ConditionalRBM
-from tdbn.dataset import PARTS, build_dataset
+from tdbn.measures import analysis
+from tdbn import artifacts
+from tdbn.models.crbm import ConditionalRBM
+from tdbn.motion.dataset import PARTS, build_dataset
 from tdbn.files import atomic_directory, atomic_output
-from tdbn.generator import Generator
-from tdbn.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask
-from tdbn.scenarios import compile_scenario, initial_past, scenario_seed
+from tdbn.models.generator import Generator
+from tdbn.models.trained import load_crbm, load_rbm
+from tdbn.models.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask
+from tdbn.experiments.scenarios import compile_scenario, initial_past, scenario_seed
 
 
 def log(message: str) -> None:
@@ -85,16 +87,6 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
         },
         section=section, inputs=[data_path],
     )
-
-
-def load_rbm(path: str | Path) -> GaussianBernoulliRBM:
-    a = artifacts.read_artifact(path, "rbm")
-    return GaussianBernoulliRBM.from_arrays(a["weights"], a["visible_bias"], a["hidden_bias"], a["mask"])
-
-
-def load_crbm(path: str | Path) -> ConditionalRBM:
-    a = artifacts.read_artifact(path, "crbm")
-    return ConditionalRBM.from_arrays(a["autoregressive"], a["weights"], a["visible_bias"], a["hidden_bias"])
 
 
 def encode(section: dict[str, Any], data_path: str | Path, rbm_path: str | Path, output: str | Path) -> Path:
@@ -197,7 +189,7 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
 def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: list[str | Path],
             output_dir: str | Path) -> Path:
     """``data.h5`` + ``generated/*.h5`` -> ``metrics/<table>.csv`` (written whole, then renamed)."""
-    from tdbn.metrics import Experiment, analyse as analyse_tables
+    from tdbn.measures.metrics import Experiment, analyse as analyse_tables
 
     tables = analyse_tables(Experiment.load(data_path, generated_paths))
     with atomic_directory(output_dir) as tmp:

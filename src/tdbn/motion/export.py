@@ -1,6 +1,6 @@
 """Export motion for other tools: AMC (beside a copy of its ASF) and BVH.
 
-Root convention (shared with :mod:`tdbn.animation`)
+Root convention (shared with :mod:`tdbn.render.animation`)
 ---------------------------------------------------
 The model generates the 56 joint angles only, not the root. Exported generated motion
 holds the root still ("on a treadmill"): ``TX = TZ = 0``, ``TY`` = the mean pelvis
@@ -18,7 +18,7 @@ AMC
 (one ASF per AMC: players that look for a same-named skeleton find it, and each
 pipeline rule owns its own outputs); the ``#!OML:ASF`` header names the copy by its
 file name. Numbers are written exactly (``repr``), so reading the file back with
-:func:`tdbn.acclaim.read_amc` gives the angles bit for bit.
+:func:`tdbn.motion.acclaim.read_amc` gives the angles bit for bit.
 
 BVH
 ---
@@ -44,7 +44,7 @@ BVH
   interpolate.
 
 Joint positions computed from the BVH by any reader equal
-:func:`tdbn.kinematics.forward_kinematics` (tests: to 1e-6 on CMU clips and random poses).
+:func:`tdbn.motion.kinematics.forward_kinematics` (tests: to 1e-6 on CMU clips and random poses).
 """
 
 from __future__ import annotations
@@ -59,9 +59,9 @@ from typing import Any
 
 import numpy as np
 
-from tdbn.acclaim import ROOT, AcclaimError, Motion, Skeleton, read_amc, read_asf, values_from_angles, write_amc
+from tdbn.motion.acclaim import ROOT, AcclaimError, Motion, Skeleton, read_amc, read_asf, values_from_angles, write_amc
 from tdbn.files import atomic_output, atomic_write_bytes
-from tdbn.kinematics import euler_matrices
+from tdbn.motion.kinematics import euler_matrices
 
 __all__ = [
     "RootPose",
@@ -136,8 +136,8 @@ def root_pose_from_motions(skeleton: Skeleton, motions: Sequence[Motion],
 def root_pose_from_clips(cmu_root: str | os.PathLike, clips: Sequence[Mapping[str, Any]], fps: float = 40.0,
                          source_fps: float = 120.0) -> RootPose:
     """The held root over an experiment's training frames (config ``clips``: asf, amc, start, stop)."""
-    from tdbn import cmu
-    from tdbn.dataset import frame_step
+    from tdbn.motion import cmu
+    from tdbn.motion.dataset import frame_step
 
     step = frame_step(source_fps, fps)
     motions, crops, skeleton = [], [], None

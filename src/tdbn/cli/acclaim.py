@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tdbn.acclaim import AcclaimError, read_amc, read_asf
+from tdbn.motion.acclaim import AcclaimError, read_amc, read_asf
 from tdbn.files import atomic_output
-from tdbn.kinematics import forward_kinematics
+from tdbn.motion.kinematics import forward_kinematics
 
 __all__ = ["add_validate", "run_validate", "add_positions", "run_positions"]
 

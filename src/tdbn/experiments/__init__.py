@@ -1,0 +1,1 @@
+"""Experiments and studies: the config, the scenarios, the pipeline stages."""

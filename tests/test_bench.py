@@ -26,7 +26,16 @@ def test_bench_prints_one_json_object_last(walk_data):
     last = json.loads(stream.getvalue().strip().splitlines()[-1])
     assert last == json.loads(json.dumps(result))
     for key in ("train_walk_s", "rbm_epochs_per_s", "sklearn_rbm_epochs_per_s", "generate_frames_per_s_single",
-                "generate_frames_per_s_batch100", "matmul_frames_per_s_batch100_bound",
-                "batch100_fraction_of_bound"):
+                "generate_frames_per_s_batch100", "gemm_floor_frames_per_s",
+                "batch100_fraction_of_gemm_floor"):
         assert last[key] > 0, key
 
+
+
+@pytest.mark.slow
+def test_dag_run_counts_jobs_and_light_jobs(cmu_root, monkeypatch):
+    """The DAG timing runs the real workflow (smoke overlay) in a temporary folder and reads its benchmark files."""
+    monkeypatch.setenv("TDBN_CMU_ROOT", str(cmu_root))
+    result = bench.run_dag(REPO / "Snakefile", [REPO / "config.yaml", REPO / "tests" / "config" / "smoke.yaml"])
+    assert result["jobs"] > 10
+    assert 0 < result["light_job_median_s"] < result["dag_s"]

@@ -91,7 +91,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true", help="print the results as one JSON object, last")
     bench.add_argument("--repeats", type=int, default=3, help="repeats of each timing (the best is kept)")
     bench.add_argument("--config", default="config.yaml",
-                       help="config whose defaults.generate.gibbs_iterations the generator runs with")
+                       help="config whose defaults.generate.gibbs_iterations the generator runs with, "
+                            "and whose DAG is timed")
+    bench.add_argument("--snakefile", default="Snakefile", help="the workflow whose DAG is timed")
+    bench.add_argument("--no-dag", action="store_true",
+                       help="skip the timed DAG run (dag_s, jobs, light_job_median_s; a few minutes)")
     bench.set_defaults(func=_run_bench)
 
     sweep = sub.add_parser("sweep-table", help="metrics of a control-unit sweep's variants -> one CSV table")
@@ -109,7 +113,7 @@ def _run_bench(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     gibbs = config["defaults"]["generate"]["gibbs_iterations"]
     bench.main(json_output=args.json, repeats=args.repeats, gibbs_iterations=gibbs,
-               walk=lambda: bench.load_walk(config))
+               walk=lambda: bench.load_walk(config), dag=None if args.no_dag else (args.snakefile, [args.config]))
     return 0
 
 

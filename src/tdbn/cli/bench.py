@@ -13,22 +13,30 @@ Measures, on the walk training data (``T`` frames of 56 normalised joint angles)
   ``gibbs_iterations`` per frame) with R = 1 and R = 100 streams, stepped a frame at a
   time (hidden state and angles out every frame); ``run_frames_per_s_*`` the same
   through ``Generator.run``, which also stores every frame of every run;
-* ``matmul_frames_per_s_batch100_bound``: 100 times the number of
-  (100, 450) @ (450, 150) products per second (the dynamic-bias product of one batched
-  frame; the better of BLAS's default threads and one thread), an upper bound for the
-  batched generator, and ``batch100_fraction_of_bound`` (the generator also runs
-  ``gibbs_iterations`` Gibbs alternations a frame, so it cannot reach the bound).
+* ``gemm_floor_frames_per_s``: 100 times the number of (100, 450) @ (450, 150)
+  float64 products per second (the dynamic-bias product of one batched frame; the
+  better of BLAS's default threads and one thread), an upper bound for the batched
+  generator, and ``batch100_fraction_of_gemm_floor`` (the generator also runs
+  ``gibbs_iterations`` Gibbs alternations a frame, so it cannot reach the floor);
+* ``dag_s``, ``jobs``, ``light_job_median_s`` (unless skipped): the wall time of
+  ``snakemake --cores 2`` over the whole default DAG in a fresh temporary folder, the
+  number of jobs it ran, and the median wall time of the light jobs (``preprocess``,
+  ``encode``) as their ``benchmark:`` files record it.
 
-Timings are best-of-``repeats`` wall-clock times (``time.perf_counter``).
+Timings are best-of-``repeats`` wall-clock times (``time.perf_counter``), except the
+DAG's, which runs once; on a shared machine they move with its load.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import statistics
+import subprocess
 import sys
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -170,22 +178,61 @@ def run_benchmark(
     result["matmul_products_per_s_batch100_blas_default"] = per_s_default
     result["matmul_products_per_s_batch100_blas_1thread"] = per_s_single
     result["matmul_products_per_s_batch100"] = per_s
-    result["matmul_frames_per_s_batch100_bound"] = 100 * per_s
-    result["batch100_fraction_of_bound"] = (
-        result["generate_frames_per_s_batch100"] / result["matmul_frames_per_s_batch100_bound"]
+    result["gemm_floor_frames_per_s"] = 100 * per_s
+    result["batch100_fraction_of_gemm_floor"] = (
+        result["generate_frames_per_s_batch100"] / result["gemm_floor_frames_per_s"]
     )
     say(
-        f"  bound {result['matmul_frames_per_s_batch100_bound']:.0f} frames/s; batch100 reaches "
-        f"{result['batch100_fraction_of_bound']:.1%} (with {gibbs_iterations} Gibbs iterations a frame)"
+        f"  GEMM floor {result['gemm_floor_frames_per_s']:.0f} frames/s; batch100 reaches "
+        f"{result['batch100_fraction_of_gemm_floor']:.1%} (with {gibbs_iterations} Gibbs iterations a frame)"
     )
     return result
 
 
-def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None, gibbs_iterations: int = 1) -> dict:
+LIGHT_RULES = ("preprocess", "encode")
+
+
+def run_dag(snakefile: str | Path, configfiles: Sequence[str | Path], cores: int = 2,
+            progress: Callable[[str], None] | None = None) -> dict:
+    """``snakemake --cores <cores>`` over the whole DAG of ``configfiles`` in a fresh temporary folder.
+
+    Returns ``dag_s`` (wall time), ``jobs`` (jobs run: one ``benchmark:`` file each) and
+    ``light_job_median_s`` (median ``s`` of the :data:`LIGHT_RULES` jobs' benchmark files).
+    The rules' ``python`` is this interpreter (its folder goes first on ``PATH``).
+    """
+    say = progress or (lambda message: None)
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}
+    with tempfile.TemporaryDirectory(prefix="tdbn-bench-dag-") as workdir:
+        command = [sys.executable, "-m", "snakemake", "-s", str(Path(snakefile).resolve()), "-d", workdir,
+                   "--cores", str(cores), "--quiet", "all", "--configfile", *(str(Path(c).resolve()) for c in configfiles)]
+        say(f"DAG: snakemake --cores {cores} in {workdir} (minutes)")
+        start = time.perf_counter()
+        done = subprocess.run(command, env=env, capture_output=True, text=True)
+        dag_s = time.perf_counter() - start
+        if done.returncode != 0:
+            raise RuntimeError(f"snakemake failed ({done.returncode}) in the benchmark's DAG run:\n"
+                               f"{done.stdout[-2000:]}{done.stderr[-4000:]}")
+        benchmarks = sorted((Path(workdir) / "results" / "benchmarks").rglob("*.tsv"))
+        light = [_benchmark_seconds(path) for path in benchmarks if path.stem in LIGHT_RULES]
+    result = {"dag_s": dag_s, "jobs": len(benchmarks),
+              "light_job_median_s": statistics.median(light) if light else float("nan")}
+    say(f"  dag_s = {dag_s:.1f}, jobs = {result['jobs']}, light_job_median_s = {result['light_job_median_s']:.3f}")
+    return result
+
+
+def _benchmark_seconds(path: Path) -> float:
+    """The ``s`` column of a Snakemake ``benchmark:`` file (header line, then one row)."""
+    header, row = path.read_text().splitlines()[:2]
+    return float(row.split("\t")[header.split("\t").index("s")])
+
+
+def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None, gibbs_iterations: int = 1,
+         dag: tuple[str | Path, Sequence[str | Path]] | None = None) -> dict:
     """Print progress lines, then the results (one JSON object, last, if ``json_output``).
 
     ``walk`` is ``(normalized (T, 56), part (56,))``, a callable returning it, or
-    ``None`` for :func:`load_walk`.
+    ``None`` for :func:`load_walk`. ``dag`` is ``(Snakefile, config files)`` of a DAG
+    to time with :func:`run_dag`, or ``None`` to skip it.
     """
     stream = stream or sys.stdout
 
@@ -199,6 +246,8 @@ def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None, gi
         walk = walk()
     frames, part = walk
     result = run_benchmark(frames, part, repeats=repeats, progress=say, gibbs_iterations=gibbs_iterations)
+    if dag is not None:
+        result.update(run_dag(*dag, progress=say))
     if json_output:
         print(json.dumps(result, sort_keys=True), file=stream, flush=True)
     else:

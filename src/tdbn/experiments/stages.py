@@ -2,7 +2,10 @@
 
 Each function takes the experiment's config section (see :mod:`tdbn.experiments.config`) and
 paths, and is what one Snakemake rule runs (through ``python -m tdbn <stage>``).
-Progress goes to stderr, which the rule sends to its log file.
+Progress goes to stderr, which the rule sends to its log file. Each stage imports
+only what it uses: scikit-learn (the estimators) only in the training stages,
+pandas only where a table or a period is computed, so that a light job starts in
+a fraction of a second.
 """
 
 from __future__ import annotations
@@ -15,14 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from tdbn.measures import analysis
 from tdbn import artifacts
-from tdbn.models.crbm import ConditionalRBM
+from tdbn.errors import TrainingDivergedError
 from tdbn.motion.dataset import PARTS, build_dataset
 from tdbn.files import atomic_directory, atomic_output
 from tdbn.models.generator import Generator
 from tdbn.models.trained import load_crbm, load_rbm
-from tdbn.models.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask
 from tdbn.experiments.scenarios import compile_scenario, initial_past, scenario_seed
 
 
@@ -68,6 +69,8 @@ def _training_params(spec: dict[str, Any]) -> dict[str, Any]:
 
 def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path) -> Path:
     """``data.h5`` -> ``rbm.h5``: the block-sparse Gaussian RBM, trained by CD on single frames."""
+    from tdbn.models.rbm import GaussianBernoulliRBM, block_mask
+
     data = artifacts.read_artifact(data_path, "data")
     spec = section["rbm"]
     mask = block_mask(data["part"], spec["hidden_per_part"], n_parts=len(PARTS))
@@ -101,6 +104,8 @@ def encode(section: dict[str, Any], data_path: str | Path, rbm_path: str | Path,
 def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str | Path,
                output: str | Path) -> Path:
     """``hidden.h5`` (+ clips and control of ``data.h5``) -> ``crbm.h5``."""
+    from tdbn.models.crbm import ConditionalRBM
+
     data = artifacts.read_artifact(data_path, "data")
     hidden = artifacts.read_artifact(hidden_path, "hidden")["hidden"]
     spec = section["crbm"]
@@ -147,6 +152,8 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
     clamp_schedule = None
     if "replay" in compiled.spec:
         # An unperturbed reference run, then the same run with one part replayed from it late.
+        from tdbn.measures import analysis
+
         replay = compiled.spec["replay"]
         reference_hidden, reference_normalized = engine().run(compiled.n_frames, control)
         period_s = analysis.estimate_period(reference_normalized[0], section["fps"])

@@ -17,7 +17,8 @@ from sklearn.base import BaseEstimator
 from scipy.linalg.blas import daxpy as _daxpy
 from threadpoolctl import threadpool_limits
 
-from tdbn.models.rbm import TrainingDivergedError, accumulate_product_, check_fitted, logistic_
+from tdbn.models.conditionals import CRBMConditionals, crbm_fitted_attributes, logistic_
+from tdbn.models.rbm import TrainingDivergedError, accumulate_product_
 
 __all__ = ["ConditionalRBM", "TrainingDivergedError", "training_windows"]
 
@@ -152,7 +153,7 @@ class _Updater:
         self.c += self.vel_c
 
 
-class ConditionalRBM(BaseEstimator):
+class ConditionalRBM(CRBMConditionals, BaseEstimator):
     r"""Conditional RBM with logistic visibles, an autoregressive dynamic bias, and CD-k.
 
     Notation: visible ``v_t`` (H units, values in [0, 1]), top layer ``h`` (K2 binary
@@ -247,75 +248,12 @@ class ConditionalRBM(BaseEstimator):
         self.verbose = verbose
         self.max_error = max_error
 
-    # ------------------------------------------------------------------ inference
-    def _check_fitted(self):
-        check_fitted(self, "autoregressive_")
-
-    def dynamic_bias(self, past, out=None):
-        """``b* = b + sum_k past[:, k] @ A[k]``, shape (R, H).
-
-        ``past`` (R, order, H): ``past[:, 0]`` is the most recent frame (t-1),
-        ``past[:, 1]`` is t-2, and so on. ``out`` (R, H) is an optional buffer.
-        """
-        self._check_fitted()
-        past = np.asarray(past, dtype=np.float64)
-        order, H = self.autoregressive_.shape[:2]
-        if past.shape[-2:] != (order, H):
-            raise ValueError(f"past must have shape (R, {order}, {H}), got {past.shape}")
-        flat = past.reshape(past.shape[:-2] + (order * H,))
-        out = np.dot(flat, self.autoregressive_.reshape(order * H, H), out=out)
-        out += self.visible_bias_
-        return out
-
-    def visible_probability(self, hidden_top, dynamic_bias, out=None):
-        """``p(v = 1 | h, past) = sigmoid(b* + h @ W^T)``, shape (R, H)."""
-        self._check_fitted()
-        hidden_top = np.asarray(hidden_top, dtype=np.float64)
-        out = np.dot(hidden_top, self.weights_.T, out=out)
-        out += dynamic_bias
-        return logistic_(out)
-
-    def top_probability(self, visible, out=None):
-        """``p(h = 1 | v) = sigmoid(c + v @ W)``, shape (R, K2)."""
-        self._check_fitted()
-        visible = np.asarray(visible, dtype=np.float64)
-        out = np.dot(visible, self.weights_, out=out)
-        out += self.hidden_bias_
-        return logistic_(out)
-
-    def free_energy(self, visible, past):
-        """``F(v | past) = -v . b* - sum_m softplus(c_m + v . W[:, m])``, shape (R,)."""
-        visible = np.asarray(visible, dtype=np.float64)
-        dyn = self.dynamic_bias(past)
-        top = visible @ self.weights_ + self.hidden_bias_
-        return -np.sum(visible * dyn, axis=-1) - np.logaddexp(0.0, top).sum(axis=-1)
-
-    def energy(self, visible, hidden_top, past):
-        """``E(v, h | past) = -v . b* - h . c - v^T W h``, shape (R,)."""
-        visible = np.asarray(visible, dtype=np.float64)
-        hidden_top = np.asarray(hidden_top, dtype=np.float64)
-        dyn = self.dynamic_bias(past)
-        return (
-            -np.sum(visible * dyn, axis=-1)
-            - hidden_top @ self.hidden_bias_
-            - np.sum((visible @ self.weights_) * hidden_top, axis=-1)
-        )
-
     @classmethod
     def from_arrays(cls, autoregressive, weights, visible_bias, hidden_bias, **params):
         """Rebuild a fitted model from stored arrays (e.g. the ``crbm.h5`` artefact)."""
-        A = np.array(autoregressive, dtype=np.float64)
-        if A.ndim != 3 or A.shape[1] != A.shape[2]:
-            raise ValueError(f"autoregressive must have shape (order, H, H), got {A.shape}")
-        order, H = A.shape[:2]
-        W = np.array(weights, dtype=np.float64).reshape(H, -1)
-        model = cls(n_hidden=W.shape[1], order=order, **params)
-        model.autoregressive_ = A
-        model.weights_ = W
-        model.visible_bias_ = np.array(visible_bias, dtype=np.float64).reshape(H)
-        model.hidden_bias_ = np.array(hidden_bias, dtype=np.float64).reshape(W.shape[1])
-        model.n_features_in_ = H
-        model.reconstruction_error_ = np.empty(0)
+        fitted = crbm_fitted_attributes(autoregressive, weights, visible_bias, hidden_bias)
+        model = cls(n_hidden=fitted["weights_"].shape[1], order=fitted["autoregressive_"].shape[0], **params)
+        vars(model).update(fitted)
         return model
 
     # ------------------------------------------------------------------- training

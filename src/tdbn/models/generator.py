@@ -13,8 +13,7 @@ from contextlib import nullcontext
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from tdbn.models.crbm import ConditionalRBM
-from tdbn.models.rbm import GaussianBernoulliRBM
+from tdbn.models.conditionals import CRBMConditionals, RBMConditionals
 
 __all__ = ["Generator"]
 
@@ -35,9 +34,9 @@ class Generator:
 
     Parameters
     ----------
-    rbm : GaussianBernoulliRBM
+    rbm : GaussianBernoulliRBM or TrainedRBM (any :class:`~tdbn.models.conditionals.RBMConditionals`)
         Decodes a hidden state ``h`` to normalised angles ``b + W h``.
-    crbm : ConditionalRBM
+    crbm : ConditionalRBM or TrainedCRBM (any :class:`~tdbn.models.conditionals.CRBMConditionals`)
         The temporal layer over the RBM's hidden states.
     past_hidden : array (R, order, H) or (order, H)
         Initial past states; ``past_hidden[:, 0]`` is the most recent (t-1).
@@ -80,8 +79,8 @@ class Generator:
 
     def __init__(
         self,
-        rbm: GaussianBernoulliRBM,
-        crbm: ConditionalRBM,
+        rbm: RBMConditionals,
+        crbm: CRBMConditionals,
         past_hidden,
         mode: str = "mean_field",
         gibbs_iterations: int = 10,

@@ -14,12 +14,11 @@ from numbers import Integral, Real
 import numpy as np
 
 from scipy.linalg.blas import dgemm as _dgemm
-from scipy.special import expit
 from sklearn.base import BaseEstimator, TransformerMixin
-from sklearn.exceptions import NotFittedError
 from threadpoolctl import threadpool_limits
 
 from tdbn.errors import TrainingDivergedError
+from tdbn.models.conditionals import RBMConditionals, check_fitted, logistic_, rbm_fitted_attributes
 
 __all__ = [
     "GaussianBernoulliRBM",
@@ -29,12 +28,6 @@ __all__ = [
     "check_fitted",
     "logistic_",
 ]
-
-
-def check_fitted(model, attribute: str) -> None:
-    """Cheap stand-in for sklearn's check_is_fitted (the models' conditionals run per frame)."""
-    if not hasattr(model, attribute):
-        raise NotFittedError(f"This {type(model).__name__} is not fitted yet: call fit first.")
 
 
 def block_mask(part_of_visible, hidden_per_part: int, n_parts: int | None = None) -> np.ndarray:
@@ -65,20 +58,6 @@ def block_mask(part_of_visible, hidden_per_part: int, n_parts: int | None = None
         raise ValueError(f"parts must lie in 0..{n_parts - 1}")
     part_of_hidden = np.repeat(np.arange(n_parts), hidden_per_part)
     return part[:, None] == part_of_hidden[None, :]
-
-
-def logistic_(x: np.ndarray, sign: float = 1.0) -> np.ndarray:
-    """In place: ``x <- sign * sigmoid(x)``, computed as ``(1 + tanh(x / 2)) / 2``.
-
-    About twice as fast as ``scipy.special.expit`` on small arrays; absolute error
-    at most a few 1e-16 (for very negative ``x`` it returns 0 rather than a tiny
-    positive number). Returns ``x``.
-    """
-    x *= 0.5
-    np.tanh(x, out=x)
-    x *= 0.5 * sign
-    x += 0.5 * sign
-    return x
 
 
 def accumulate_product_(out: np.ndarray, alpha: float, a: np.ndarray, b: np.ndarray, beta: float):
@@ -189,7 +168,7 @@ class _Updater:
         self.Wa += velocity
 
 
-class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
+class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
     r"""Gaussian-Bernoulli RBM with an optional connectivity mask, trained by CD-k.
 
     Energy (unit-variance Gaussian visibles ``v``, binary hiddens ``h``)::
@@ -302,45 +281,13 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
         self.verbose = verbose
         self.max_error = max_error
 
-    # ------------------------------------------------------------------ inference
-    def _check_fitted(self):
-        check_fitted(self, "weights_")
-
-    def transform(self, X):
-        """Hidden probabilities ``p(h = 1 | v)``, shape ``(..., n_hidden)``."""
-        self._check_fitted()
-        X = np.asarray(X, dtype=np.float64)
-        return expit(X @ self.weights_ + self.hidden_bias_)
-
-    def decode(self, hidden):
-        """Gaussian mean ``b + W h`` of the visibles, shape ``(..., n_visible)``."""
-        self._check_fitted()
-        hidden = np.asarray(hidden, dtype=np.float64)
-        return hidden @ self.weights_.T + self.visible_bias_
-
-    def free_energy(self, X):
-        """``F(v) = sum (v - b)^2 / 2 - sum_j softplus(c_j + v . W[:, j])``, shape ``(...)``."""
-        self._check_fitted()
-        X = np.asarray(X, dtype=np.float64)
-        quadratic = 0.5 * np.sum((X - self.visible_bias_) ** 2, axis=-1)
-        return quadratic - np.logaddexp(0.0, X @ self.weights_ + self.hidden_bias_).sum(axis=-1)
-
     @classmethod
     def from_arrays(cls, weights, visible_bias, hidden_bias, mask=None, **params):
         """Rebuild a fitted model from stored arrays (e.g. the ``rbm.h5`` artefact)."""
-        weights = np.array(weights, dtype=np.float64)
-        if weights.ndim != 2:
-            raise ValueError("weights must be 2-D (n_visible, n_hidden)")
-        mask_ = np.ones(weights.shape, bool) if mask is None else np.asarray(mask, bool)
-        if mask_.shape != weights.shape:
-            raise ValueError(f"mask shape {mask_.shape} != weights shape {weights.shape}")
-        model = cls(n_hidden=weights.shape[1], mask=None if mask is None else mask_, **params)
-        model.weights_ = weights
-        model.visible_bias_ = np.array(visible_bias, dtype=np.float64).reshape(weights.shape[0])
-        model.hidden_bias_ = np.array(hidden_bias, dtype=np.float64).reshape(weights.shape[1])
-        model.mask_ = mask_.copy()
-        model.n_features_in_ = weights.shape[0]
-        model.reconstruction_error_ = np.empty(0)
+        fitted = rbm_fitted_attributes(weights, visible_bias, hidden_bias, mask)
+        model = cls(n_hidden=fitted["weights_"].shape[1], mask=None if mask is None else fitted["mask_"].copy(),
+                    **params)
+        vars(model).update(fitted)
         return model
 
     # ------------------------------------------------------------------- training

@@ -1,0 +1,169 @@
+"""The models' conditionals, numpy only: what a fitted RBM or CRBM computes.
+
+The one implementation of inference, shared by the scikit-learn estimators
+(:class:`tdbn.models.rbm.GaussianBernoulliRBM`, :class:`tdbn.models.crbm.ConditionalRBM`
+inherit these mixins) and by the models loaded for the light stages
+(:mod:`tdbn.models.trained`), which must not pay for importing scikit-learn and
+SciPy (about 1.2 s per job). The mixins read only the fitted attributes
+(``weights_``, ``visible_bias_``, ``hidden_bias_``, and ``autoregressive_`` for the
+CRBM); the maths is in each method's docstring and in the estimators'.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "CRBMConditionals", "RBMConditionals", "check_fitted", "crbm_fitted_attributes", "logistic_",
+    "rbm_fitted_attributes",
+]
+
+
+def check_fitted(model, attribute: str) -> None:
+    """Cheap stand-in for sklearn's check_is_fitted (the models' conditionals run per frame)."""
+    if not hasattr(model, attribute):
+        from sklearn.exceptions import NotFittedError  # only on the error path: sklearn is slow to import
+
+        raise NotFittedError(f"This {type(model).__name__} is not fitted yet: call fit first.")
+
+
+def logistic_(x: np.ndarray, sign: float = 1.0) -> np.ndarray:
+    """In place: ``x <- sign * sigmoid(x)``, computed as ``(1 + tanh(x / 2)) / 2``.
+
+    The project's one sigmoid. About twice as fast as ``scipy.special.expit`` on
+    small arrays; absolute error at most a few 1e-16 (for very negative ``x`` it
+    returns 0 rather than a tiny positive number). Returns ``x``.
+    """
+    x *= 0.5
+    np.tanh(x, out=x)
+    x *= 0.5 * sign
+    x += 0.5 * sign
+    return x
+
+
+def rbm_fitted_attributes(weights, visible_bias, hidden_bias, mask=None) -> dict[str, np.ndarray]:
+    """The fitted attributes of an RBM from stored arrays (e.g. the ``rbm.h5`` artefact), checked."""
+    weights = np.array(weights, dtype=np.float64)
+    if weights.ndim != 2:
+        raise ValueError("weights must be 2-D (n_visible, n_hidden)")
+    mask_ = np.ones(weights.shape, bool) if mask is None else np.array(mask, bool)
+    if mask_.shape != weights.shape:
+        raise ValueError(f"mask shape {mask_.shape} != weights shape {weights.shape}")
+    return {
+        "weights_": weights,
+        "visible_bias_": np.array(visible_bias, dtype=np.float64).reshape(weights.shape[0]),
+        "hidden_bias_": np.array(hidden_bias, dtype=np.float64).reshape(weights.shape[1]),
+        "mask_": mask_,
+        "n_features_in_": weights.shape[0],
+        "reconstruction_error_": np.empty(0),
+    }
+
+
+def crbm_fitted_attributes(autoregressive, weights, visible_bias, hidden_bias) -> dict[str, np.ndarray]:
+    """The fitted attributes of a CRBM from stored arrays (e.g. the ``crbm.h5`` artefact), checked."""
+    A = np.array(autoregressive, dtype=np.float64)
+    if A.ndim != 3 or A.shape[1] != A.shape[2]:
+        raise ValueError(f"autoregressive must have shape (order, H, H), got {A.shape}")
+    H = A.shape[1]
+    W = np.array(weights, dtype=np.float64).reshape(H, -1)
+    return {
+        "autoregressive_": A,
+        "weights_": W,
+        "visible_bias_": np.array(visible_bias, dtype=np.float64).reshape(H),
+        "hidden_bias_": np.array(hidden_bias, dtype=np.float64).reshape(W.shape[1]),
+        "n_features_in_": H,
+        "reconstruction_error_": np.empty(0),
+    }
+
+
+class RBMConditionals:
+    """Inference of a fitted Gaussian-Bernoulli RBM (unit-variance Gaussian visibles).
+
+    ``p(h = 1 | v) = sigmoid(c + v W)``, ``E[v | h] = b + W h`` and the free energy
+    ``F(v) = sum (v - b)^2 / 2 - sum_j softplus(c_j + v . W[:, j])``, from
+    ``weights_`` (n_visible, n_hidden), ``visible_bias_`` ``b`` and ``hidden_bias_`` ``c``.
+    """
+
+    def _check_fitted(self):
+        check_fitted(self, "weights_")
+
+    def transform(self, X):
+        """Hidden probabilities ``p(h = 1 | v)``, shape ``(..., n_hidden)``."""
+        self._check_fitted()
+        X = np.asarray(X, dtype=np.float64)
+        return logistic_(X @ self.weights_ + self.hidden_bias_)
+
+    def decode(self, hidden):
+        """Gaussian mean ``b + W h`` of the visibles, shape ``(..., n_visible)``."""
+        self._check_fitted()
+        hidden = np.asarray(hidden, dtype=np.float64)
+        return hidden @ self.weights_.T + self.visible_bias_
+
+    def free_energy(self, X):
+        """``F(v) = sum (v - b)^2 / 2 - sum_j softplus(c_j + v . W[:, j])``, shape ``(...)``."""
+        self._check_fitted()
+        X = np.asarray(X, dtype=np.float64)
+        quadratic = 0.5 * np.sum((X - self.visible_bias_) ** 2, axis=-1)
+        return quadratic - np.logaddexp(0.0, X @ self.weights_ + self.hidden_bias_).sum(axis=-1)
+
+
+class CRBMConditionals:
+    """Inference of a fitted conditional RBM with logistic visibles and a dynamic bias.
+
+    ``b* = b + sum_k v_{t-k-1} A[k]``, ``p(v = 1 | h, past) = sigmoid(b* + h W^T)``,
+    ``p(h = 1 | v) = sigmoid(c + v W)``, from ``autoregressive_`` ``A`` (order, H, H),
+    ``weights_`` ``W`` (H, K2), ``visible_bias_`` ``b`` and ``hidden_bias_`` ``c``.
+    """
+
+    def _check_fitted(self):
+        check_fitted(self, "autoregressive_")
+
+    def dynamic_bias(self, past, out=None):
+        """``b* = b + sum_k past[:, k] @ A[k]``, shape (R, H).
+
+        ``past`` (R, order, H): ``past[:, 0]`` is the most recent frame (t-1),
+        ``past[:, 1]`` is t-2, and so on. ``out`` (R, H) is an optional buffer.
+        """
+        self._check_fitted()
+        past = np.asarray(past, dtype=np.float64)
+        order, H = self.autoregressive_.shape[:2]
+        if past.shape[-2:] != (order, H):
+            raise ValueError(f"past must have shape (R, {order}, {H}), got {past.shape}")
+        flat = past.reshape(past.shape[:-2] + (order * H,))
+        out = np.dot(flat, self.autoregressive_.reshape(order * H, H), out=out)
+        out += self.visible_bias_
+        return out
+
+    def visible_probability(self, hidden_top, dynamic_bias, out=None):
+        """``p(v = 1 | h, past) = sigmoid(b* + h @ W^T)``, shape (R, H)."""
+        self._check_fitted()
+        hidden_top = np.asarray(hidden_top, dtype=np.float64)
+        out = np.dot(hidden_top, self.weights_.T, out=out)
+        out += dynamic_bias
+        return logistic_(out)
+
+    def top_probability(self, visible, out=None):
+        """``p(h = 1 | v) = sigmoid(c + v @ W)``, shape (R, K2)."""
+        self._check_fitted()
+        visible = np.asarray(visible, dtype=np.float64)
+        out = np.dot(visible, self.weights_, out=out)
+        out += self.hidden_bias_
+        return logistic_(out)
+
+    def free_energy(self, visible, past):
+        """``F(v | past) = -v . b* - sum_m softplus(c_m + v . W[:, m])``, shape (R,)."""
+        visible = np.asarray(visible, dtype=np.float64)
+        dyn = self.dynamic_bias(past)
+        top = visible @ self.weights_ + self.hidden_bias_
+        return -np.sum(visible * dyn, axis=-1) - np.logaddexp(0.0, top).sum(axis=-1)
+
+    def energy(self, visible, hidden_top, past):
+        """``E(v, h | past) = -v . b* - h . c - v^T W h``, shape (R,)."""
+        visible = np.asarray(visible, dtype=np.float64)
+        hidden_top = np.asarray(hidden_top, dtype=np.float64)
+        dyn = self.dynamic_bias(past)
+        return (
+            -np.sum(visible * dyn, axis=-1)
+            - hidden_top @ self.hidden_bias_
+            - np.sum((visible @ self.weights_) * hidden_top, axis=-1)
+        )

@@ -1,0 +1,58 @@
+"""The light stages start fast: they never import scikit-learn, SciPy or pandas, and the
+numpy-only trained models they use compute exactly what the estimators compute."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+
+from tdbn.models.crbm import ConditionalRBM
+from tdbn.models.generator import Generator
+from tdbn.models.rbm import GaussianBernoulliRBM
+from tdbn.models.trained import TrainedCRBM, TrainedRBM
+
+HEAVY = ("sklearn", "scipy", "pandas", "matplotlib")
+
+
+def test_stage_commands_import_no_heavy_library():
+    # What `python -m tdbn preprocess|encode|generate ...` imports before it runs the stage.
+    code = (
+        "import sys\n"
+        "from tdbn.cli import build_parser\n"
+        "build_parser()\n"
+        "from tdbn.experiments import stages\n"
+        "from tdbn.models import trained, generator\n"
+        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", f"the stage commands import {out.strip()}"
+
+
+def _models(seed=0, H=12, NV=5, K2=3, order=3):
+    rng = np.random.default_rng(seed)
+    rbm_arrays = (rng.normal(size=(NV, H)), rng.normal(size=NV), rng.normal(size=H), rng.random((NV, H)) < 0.5)
+    crbm_arrays = (rng.normal(scale=0.8, size=(order, H, H)), rng.normal(size=(H, K2)),
+                   rng.normal(size=H), rng.normal(size=K2))
+    return rbm_arrays, crbm_arrays, rng.random((4, order, H))
+
+
+def test_trained_models_compute_what_the_estimators_compute():
+    rbm_arrays, crbm_arrays, past = _models()
+    rbm, trained_rbm = GaussianBernoulliRBM.from_arrays(*rbm_arrays), TrainedRBM(*rbm_arrays)
+    crbm, trained_crbm = ConditionalRBM.from_arrays(*crbm_arrays), TrainedCRBM(*crbm_arrays)
+    X = np.random.default_rng(1).normal(size=(7, 5))
+    np.testing.assert_array_equal(trained_rbm.transform(X), rbm.transform(X))
+    np.testing.assert_array_equal(trained_rbm.free_energy(X), rbm.free_energy(X))
+    np.testing.assert_array_equal(trained_crbm.dynamic_bias(past), crbm.dynamic_bias(past))
+    assert trained_crbm.order == crbm.order == 3
+    ours = Generator(trained_rbm, trained_crbm, past).run(20)
+    theirs = Generator(rbm, crbm, past).run(20)
+    for a, b in zip(ours, theirs):
+        np.testing.assert_array_equal(a, b)
+    # and back to a fitted estimator with the same parameters
+    again = trained_crbm.estimator()
+    assert isinstance(again, ConditionalRBM)
+    np.testing.assert_array_equal(again.autoregressive_, crbm.autoregressive_)
+    np.testing.assert_array_equal(trained_rbm.estimator().mask_, rbm.mask_)

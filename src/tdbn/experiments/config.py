@@ -16,9 +16,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import jsonschema
-import yaml
-
 SCHEMA_PATH = Path(__file__).resolve().parents[3] / "workflow" / "schemas" / "config.schema.yaml"
 
 
@@ -28,6 +25,9 @@ class ConfigError(ValueError):
 
 def validate_config(config: dict[str, Any], schema_path: Path = SCHEMA_PATH) -> None:
     """Raise :class:`ConfigError` naming the offending key if ``config`` breaks the schema."""
+    import jsonschema  # here, not at the top: every stage command imports this module, few validate
+    import yaml
+
     schema = yaml.safe_load(Path(schema_path).read_text(encoding="utf-8"))
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
@@ -39,6 +39,8 @@ def validate_config(config: dict[str, Any], schema_path: Path = SCHEMA_PATH) -> 
 
 def load_config(path: str | Path) -> dict[str, Any]:
     """Read and validate a YAML config file."""
+    import yaml
+
     path = Path(path)
     try:
         config = yaml.safe_load(path.read_text(encoding="utf-8"))

@@ -17,8 +17,6 @@ The database was created with funding from NSF EIA-0196217.
 from __future__ import annotations
 
 import os
-import urllib.error
-import urllib.request
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -94,6 +92,9 @@ def fetch(path: str | Path, url: str, expected: str, timeout: float = 60.0) -> P
     if path.is_file():
         verify(path, expected)
         return path
+    import urllib.error  # here, not at the top: only a missing file needs the network
+    import urllib.request
+
     with atomic_output(path) as tmp:
         try:
             with urllib.request.urlopen(url, timeout=timeout) as response, open(tmp, "wb") as out:

@@ -56,3 +56,29 @@ def test_trained_models_compute_what_the_estimators_compute():
     assert isinstance(again, ConditionalRBM)
     np.testing.assert_array_equal(again.autoregressive_, crbm.autoregressive_)
     np.testing.assert_array_equal(trained_rbm.estimator().mask_, rbm.mask_)
+
+
+def test_figure_jobs_import_no_sklearn_or_scipy():
+    code = "import sys\nimport tdbn.cli.figures, tdbn.render.figures\nprint(sorted({m.split('.')[0] for m in sys.modules} & {'sklearn', 'scipy'}))\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", f"the figure command imports {out.strip()}"
+
+
+def test_principal_plane_is_bitwise_sklearns_pca():
+    from pathlib import Path
+
+    import h5py
+    from sklearn.decomposition import PCA
+
+    from tdbn.render.figures import PrincipalPlane
+
+    fixtures = Path(__file__).parent / "fixtures"
+    for experiment in ("walk", "walk_run", "three_motions"):
+        with h5py.File(fixtures / experiment / "data.h5", "r") as f:
+            X = f["normalized"][()]
+        ours, theirs = PrincipalPlane.fit(X), PCA(n_components=2, svd_solver="full").fit(X)
+        np.testing.assert_array_equal(ours.mean_, theirs.mean_)
+        np.testing.assert_array_equal(ours.components_, theirs.components_)
+        other = np.random.default_rng(0).normal(size=(200, X.shape[1]))
+        for frames in (X, other):
+            np.testing.assert_array_equal(ours.transform(frames), theirs.transform(frames))

@@ -11,7 +11,8 @@ arrays (projections, forward kinematics, switch frames, labels by
 
 Conventions
 -----------
-* PCA: ``sklearn.decomposition.PCA(svd_solver="full")`` on ``data.h5:normalized``;
+* PCA: :class:`PrincipalPlane`, scikit-learn's ``PCA(n_components=2, svd_solver="full")``
+  written out in numpy, on ``data.h5:normalized``;
   PC 1 is oriented so that running lies on its positive side when both walk and run
   are training clips (figure 5.6: PC 1 rises with g). Generated frames are projected
   from normalised angles (``Experiment.normalized``).
@@ -33,7 +34,6 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
-from sklearn.decomposition import PCA
 
 from tdbn.measures import analysis
 from tdbn.render import plots
@@ -73,10 +73,41 @@ LABEL_S = 1.0                    # fig 5.8: final gait = majority label of the l
 # ----------------------------------------------------------------------------
 # Arrays from artefacts
 # ----------------------------------------------------------------------------
-def fit_pca(training: np.ndarray, clip_index: np.ndarray, clip_names: Sequence[str]) -> tuple[PCA, np.ndarray]:
+@dataclass(frozen=True)
+class PrincipalPlane:
+    """The first two principal components of ``X`` (n, D), as scikit-learn's
+    ``PCA(n_components=2, svd_solver="full")`` computes them, in numpy (a figure job
+    then need not import scikit-learn, about 1.2 s of its start-up).
+
+    ``mean_ = mean(X)``; thin SVD ``X - mean_ = U S Vt``; each row of ``Vt`` signed so
+    that its largest-magnitude entry is positive (sklearn's ``svd_flip`` with
+    ``u_based_decision=False``); ``components_ = Vt[:2]`` (2, D), Fortran-ordered like
+    sklearn's. Projection, in sklearn's order of operations:
+    ``X components_^T - mean_ components_^T``; the results are bitwise sklearn's.
+    """
+
+    mean_: np.ndarray
+    components_: np.ndarray
+
+    @classmethod
+    def fit(cls, X: np.ndarray) -> PrincipalPlane:
+        X = np.asarray(X, dtype=np.float64)
+        mean = X.mean(axis=0)
+        _, _, vt = np.linalg.svd(X - mean, full_matrices=False)
+        largest = vt[np.arange(len(vt)), np.argmax(np.abs(vt), axis=1)]
+        vt *= np.sign(largest)[:, None]
+        return cls(mean, np.asfortranarray(vt[:2]))  # as sklearn's: the order decides BLAS's summation
+
+    def transform(self, X: np.ndarray) -> np.ndarray:
+        projected = np.asarray(X, dtype=np.float64) @ self.components_.T
+        projected -= self.mean_[None, :] @ self.components_.T
+        return projected
+
+
+def fit_pca(training: np.ndarray, clip_index: np.ndarray, clip_names: Sequence[str]) -> tuple[PrincipalPlane, np.ndarray]:
     """PCA of the normalised training frames, and a sign per component (2,) so that
     running has the larger mean PC 1 when ``walk`` and ``run`` are both clips."""
-    pca = PCA(n_components=2, svd_solver="full").fit(training)
+    pca = PrincipalPlane.fit(training)
     sign = np.ones(2)
     names = list(clip_names)
     if "walk" in names and "run" in names:
@@ -129,7 +160,7 @@ class FigureContext:
     exp: Experiment
     skeleton: Skeleton
     style: plots.Style = plots.STYLE
-    pca: PCA = field(init=False)
+    pca: PrincipalPlane = field(init=False)
     sign: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:

@@ -200,3 +200,31 @@ experiments:
         schedule:
           - {hold: walk, seconds: 3}
           - {hold: bend, seconds: 6}
+
+# Studies (`snakemake study_<name>`, `snakemake studies`): variants of experiments over
+# seeds; each cell is results/studies/<study>/<variant>/seed<N>/<experiment>/ and every
+# claim of every cell lands in results/studies/<study>/{claims,summary}.csv and claims.png.
+# A variant is a mapping of dotted config keys of the experiment to values; `shipped`
+# (no overrides) is always there; the reserved key `experiments` restricts a variant to
+# some of the study's experiments. Cells whose settings equal another's reuse its files.
+studies:
+  robustness:
+    experiments: [walk, walk_run, three_motions]
+    seeds: [0, 1, 2, 3, 4]
+  ablations:
+    experiments: [walk, walk_run]
+    variants:
+      visible_crbm: {model: visible_crbm}
+      dense: {rbm.mask: dense}
+      order1: {crbm.order: 1}
+      order2: {crbm.order: 2}
+      order6: {crbm.order: 6}
+      hidden_per_part10: {rbm.hidden_per_part: 10}
+      hidden_per_part60: {rbm.hidden_per_part: 60}
+      # the control-unit sweep's sizes (walk_run's shipped size is 1)
+      units2: {experiments: [walk_run], crbm.hidden: 2}
+      units5: {experiments: [walk_run], crbm.hidden: 5}
+      units10: {experiments: [walk_run], crbm.hidden: 10}
+      units20: {experiments: [walk_run], crbm.hidden: 20}
+      units50: {experiments: [walk_run], crbm.hidden: 50}
+    seeds: [0, 1, 2, 3, 4]

@@ -12,7 +12,8 @@ Every file carries the root attributes of the contract (``../shared/DESIGN.md``)
 ``inputs``         JSON object: path of each input file -> its SHA-256
 =================  =====================================================
 
-plus stage-specific attributes. Arrays are float64 unless the contract says
+plus stage-specific attributes, and for the cells of a study (``results/studies/...``)
+``study``, ``variant`` and ``overrides`` (JSON of the variant's dotted keys). Arrays are float64 unless the contract says
 otherwise; strings are UTF-8. A write goes to a temporary file beside the
 target, is flushed to disk and then renamed over the target, so a stage that
 fails or is killed never leaves a partial artefact at the output path.
@@ -141,7 +142,10 @@ def write_artifact(
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "inputs": json.dumps({str(p): sha256_file(p) for p in inputs}, sort_keys=True),
     }
-    for key, value in (attrs or {}).items():
+    # a study's cell: which study, variant and overrides (JSON) made it (tdbn.experiments.studies)
+    cell = section.get("cell") or {}
+    attrs = {**{key: cell[key] for key in ("study", "variant", "overrides") if key in cell}, **(attrs or {})}
+    for key, value in attrs.items():
         root_attrs[key] = json.dumps(value, sort_keys=True) if isinstance(value, (dict, list)) else value
     # track_order keeps datasets in the order written, so `inspect` reads naturally.
     with atomic_output(path) as tmp, h5py.File(tmp, "w", track_order=True) as handle:

@@ -3,7 +3,7 @@
 
 rule analyse:
     input:
-        data="results/{experiment}/data.h5",
+        data=artefact_of("data.h5"),
         generated=generated_files,
     output:
         report(

@@ -2,10 +2,19 @@
 
 import json
 import os
+import re
+import sys
 
 from tdbn.motion.cmu import file_url, pinned_checksums, resolve_root
 from tdbn.render.figures import figure_names
-from tdbn.experiments.config import canonical_json, control_unit_variants, experiment_section
+from tdbn.experiments.config import ConfigError, canonical_json, control_unit_variants
+from tdbn.experiments.studies import (
+    all_sections,
+    artefact_owners,
+    artefact_path,
+    check_unique_variants,
+    model_of,
+)
 
 EXPERIMENTS = list(config["experiments"])
 
@@ -15,13 +24,55 @@ CMU_ROOT = str(
 )
 CMU_URL = config.get("cmu_url", "http://mocap.cs.cmu.edu")
 
-SECTIONS = {name: experiment_section(config, name) for name in EXPERIMENTS}
-
-# Ablations: each experiment's `sweeps.control_units` become experiments of their own.
+# Every section the DAG builds: the experiments, each experiment's `sweeps.control_units`
+# as experiments of their own, and every cell (variant x seed x experiment) of every
+# study; a bad study stops the DAG here with one line naming study, variant and key.
+try:
+    check_unique_variants(workflow.configfiles)
+    SECTIONS = all_sections(config)
+except ConfigError as exc:
+    sys.exit(f"error: {exc}")
 UNIT_VARIANTS = {name: control_unit_variants(SECTIONS[name]) for name in EXPERIMENTS}
-for _variants in UNIT_VARIANTS.values():
-    SECTIONS.update(_variants)
 SWEPT = [name for name in EXPERIMENTS if UNIT_VARIANTS[name]]
+STUDIES = list(config.get("studies") or {})
+
+# No work done twice: each artefact is built once, under the first cell (in the order of
+# SECTIONS: experiments, sweep variants, study cells) whose settings make it.
+OWNERS = artefact_owners(SECTIONS)
+
+
+wildcard_constraints:
+    experiment="|".join(re.escape(name) for name in SECTIONS),
+
+
+def artefact(cell, name):
+    """Where the artefact ``name`` (``data.h5``, ``generated/<s>.h5``, ``metrics``) of ``cell`` is built."""
+    return artefact_path(OWNERS, cell, name)
+
+
+def study_cells(study):
+    return [cell for cell in SECTIONS if cell.startswith(f"studies/{study}/")]
+
+
+def artefact_of(name):
+    """Input function: the owner's path of artefact ``name`` of the rule's experiment."""
+    return lambda wildcards: artefact(wildcards.experiment, name)
+
+
+def is_tdbn(wildcards):
+    return model_of(SECTIONS[wildcards.experiment]) == "tdbn"
+
+
+def tdbn_inputs(wildcards, names):
+    """The RBM artefacts a TDBN stage reads; a visible CRBM has none."""
+    if not is_tdbn(wildcards):
+        return {}
+    return {name: artefact(wildcards.experiment, f"{name}.h5") for name in names}
+
+
+def input_flags(input, names):
+    """``--<name> <path>`` for each of ``names`` the rule's input has."""
+    return " ".join(f"--{name} '{input[name]}'" for name in names if name in input.keys())
 
 # Every CMU file any experiment reads, with its pinned SHA-256.
 CHECKSUMS = {}
@@ -50,7 +101,7 @@ def clip_files(wildcards):
 
 def generated_files(wildcards):
     return [
-        f"results/{wildcards.experiment}/generated/{scenario}.h5"
+        artefact(wildcards.experiment, f"generated/{scenario}.h5")
         for scenario in SECTIONS[wildcards.experiment]["scenarios"]
     ]
 
@@ -70,7 +121,7 @@ def scenario_outputs(pattern):
 
 
 def unit_variant_metrics(wildcards):
-    return [f"results/{variant}/metrics" for variant in UNIT_VARIANTS[wildcards.experiment]]
+    return [artefact(variant, "metrics") for variant in UNIT_VARIANTS[wildcards.experiment]]
 
 
 def figure_outputs():

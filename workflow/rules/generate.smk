@@ -3,14 +3,14 @@
 
 rule generate:
     input:
-        data="results/{experiment}/data.h5",
-        rbm="results/{experiment}/rbm.h5",
-        hidden="results/{experiment}/hidden.h5",
-        crbm="results/{experiment}/crbm.h5",
+        unpack(lambda wildcards: tdbn_inputs(wildcards, ["rbm", "hidden"])),
+        data=artefact_of("data.h5"),
+        crbm=artefact_of("crbm.h5"),
     output:
         "results/{experiment}/generated/{scenario}.h5",
     params:
         section=section_json,
+        tdbn=lambda wildcards, input: input_flags(input, ["rbm", "hidden"]),
     log:
         "results/logs/{experiment}/generate_{scenario}.log",
     benchmark:
@@ -19,5 +19,5 @@ rule generate:
         "../envs/tdbn.yaml"
     shell:
         "python -m tdbn generate --section {params.section:q} --scenario {wildcards.scenario} "
-        "--data {input.data:q} --rbm {input.rbm:q} --hidden {input.hidden:q} --crbm {input.crbm:q} "
+        "--data {input.data:q} {params.tdbn} --crbm {input.crbm:q} "
         "--output {output:q} > {log:q} 2>&1"

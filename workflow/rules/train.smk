@@ -4,7 +4,7 @@
 
 rule train_rbm:
     input:
-        data="results/{experiment}/data.h5",
+        data=artefact_of("data.h5"),
     output:
         report(
             "results/{experiment}/rbm.h5",
@@ -26,8 +26,8 @@ rule train_rbm:
 
 rule encode:
     input:
-        data="results/{experiment}/data.h5",
-        rbm="results/{experiment}/rbm.h5",
+        data=artefact_of("data.h5"),
+        rbm=artefact_of("rbm.h5"),
     output:
         "results/{experiment}/hidden.h5",
     params:
@@ -45,8 +45,8 @@ rule encode:
 
 rule train_crbm:
     input:
-        data="results/{experiment}/data.h5",
-        hidden="results/{experiment}/hidden.h5",
+        unpack(lambda wildcards: tdbn_inputs(wildcards, ["hidden"])),
+        data=artefact_of("data.h5"),
     output:
         report(
             "results/{experiment}/crbm.h5",
@@ -55,6 +55,7 @@ rule train_crbm:
         ),
     params:
         section=section_json,
+        hidden=lambda wildcards, input: input_flags(input, ["hidden"]),
     log:
         "results/logs/{experiment}/train_crbm.log",
     benchmark:
@@ -63,4 +64,4 @@ rule train_crbm:
         "../envs/tdbn.yaml"
     shell:
         "python -m tdbn train-crbm --section {params.section:q} --data {input.data:q} "
-        "--hidden {input.hidden:q} --output {output:q} > {log:q} 2>&1"
+        "{params.hidden} --output {output:q} > {log:q} 2>&1"

@@ -13,6 +13,7 @@ $defs:
     additionalProperties: false
     properties:
       hidden_per_part: {type: integer, minimum: 1}
+      mask: {enum: [block, dense], description: "block: each part's angles see only its hidden units (the thesis); dense: fully connected"}
       learning_rate: {type: number, exclusiveMinimum: 0}
       momentum: {type: number, minimum: 0, maximum: 1}
       weight_decay: {type: number, minimum: 0}
@@ -126,6 +127,7 @@ $defs:
       crbm: {$ref: "#/$defs/crbm"}
       generate: {$ref: "#/$defs/generate"}
       seed: {type: integer, description: "overrides the global seed for this experiment"}
+      model: {enum: [tdbn, visible_crbm], description: "tdbn: RBM + CRBM over its hidden states; visible_crbm: a CRBM on the angles (baseline)"}
       scenarios:
         type: object
         additionalProperties: {$ref: "#/$defs/scenario"}
@@ -136,6 +138,23 @@ $defs:
           control_units:
             type: array
             items: {type: integer, minimum: 1}
+
+  study:
+    type: object
+    additionalProperties: false
+    properties:
+      experiments:
+        type: array
+        minItems: 1
+        items: {type: string}
+      variants:
+        type: object
+        description: "name -> overrides keyed by dotted paths of the experiment section (checked at DAG start)"
+        propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_]*$"}
+        additionalProperties: {type: [object, "null"]}
+      seeds:
+        type: array
+        items: {type: integer, minimum: 0}
 
 properties:
   cmu_root: {type: string}
@@ -154,3 +173,7 @@ properties:
     minProperties: 1
     propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_]*$"}
     additionalProperties: {$ref: "#/$defs/experiment"}
+  studies:
+    type: object
+    propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_]*$"}
+    additionalProperties: {$ref: "#/$defs/study"}

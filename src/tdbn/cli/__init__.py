@@ -79,11 +79,14 @@ def build_parser() -> argparse.ArgumentParser:
     data = ("--data", {"required": True, "help": "data.h5"})
     rbm = ("--rbm", {"required": True, "help": "rbm.h5"})
     hidden = ("--hidden", {"required": True, "help": "hidden.h5"})
+    # the visible CRBM (model: visible_crbm) has no rbm.h5 or hidden.h5
+    tdbn_rbm = ("--rbm", {"help": "rbm.h5 (not for model: visible_crbm)"})
+    tdbn_hidden = ("--hidden", {"help": "hidden.h5 (not for model: visible_crbm)"})
     crbm = ("--crbm", {"required": True, "help": "crbm.h5"})
     _add_stage(sub, "train-rbm", "data.h5 -> rbm.h5", data)
     _add_stage(sub, "encode", "data.h5 + rbm.h5 -> hidden.h5", data, rbm)
-    _add_stage(sub, "train-crbm", "data.h5 + hidden.h5 -> crbm.h5", data, hidden)
-    _add_stage(sub, "generate", "the model -> generated/<scenario>.h5", data, rbm, hidden, crbm,
+    _add_stage(sub, "train-crbm", "data.h5 + hidden.h5 -> crbm.h5", data, tdbn_hidden)
+    _add_stage(sub, "generate", "the model -> generated/<scenario>.h5", data, tdbn_rbm, tdbn_hidden, crbm,
                ("--scenario", {"required": True, "help": "scenario name in the section"}))
     _add_stage(sub, "analyse", "data.h5 + generated/*.h5 -> metrics/*.csv (--output is the folder)", data,
                ("--generated", {"nargs": "+", "required": True, "help": "generated/<scenario>.h5 files"}))
@@ -98,6 +101,12 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--metrics", nargs="+", required=True, help="results/<experiment>_units<K>/metrics folders")
     sweep.add_argument("--output", required=True)
     sweep.set_defaults(func=_run_sweep_table)
+
+    study = sub.add_parser("study-tables", help="a study's cells -> claims.csv, summary.csv, claims.png")
+    study.add_argument("--config-json", type=section_argument, required=True, help="the whole config (JSON)")
+    study.add_argument("--study", required=True, help="a name under studies:")
+    study.add_argument("--output", required=True, help="folder: results/studies/<study>")
+    study.set_defaults(func=_run_study_tables)
     return parser
 
 
@@ -117,6 +126,19 @@ def _run_sweep_table(args: argparse.Namespace) -> int:
     from tdbn.experiments import stages
 
     stages.sweep_table(args.metrics, args.output)
+    return 0
+
+
+def _run_study_tables(args: argparse.Namespace) -> int:
+    from tdbn.experiments import studies
+
+    if args.study not in (args.config_json.get("studies") or {}):
+        from tdbn.experiments.config import ConfigError
+
+        raise ConfigError(f"studies.{args.study}: no such study in the config")
+    cells = studies.study_manifest(args.config_json, args.study)
+    print(f"study {args.study}: {len(cells)} cells", file=sys.stderr)
+    studies.write_study(cells, args.config_json["studies"][args.study].get("variants") or {}, args.output)
     return 0
 
 

@@ -170,11 +170,12 @@ def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, A
 
 
 def initial_past(hidden: np.ndarray, clip_index: np.ndarray, clip_names: list[str], scenario: Scenario,
-                 order: int, rng: np.random.Generator) -> np.ndarray:
+                 order: int, rng: np.random.Generator, clip: bool = True) -> np.ndarray:
     """(R, order, H) past hidden states of each run; ``past[:, 0]`` is the most recent.
 
     Taken from the start clip's frames ``start_frame .. start_frame + order - 1`` of
-    the encoded training data, plus the scenario's initial noise.
+    the encoded training data, plus the scenario's initial noise (clipped to the
+    probabilities' [0, 1] unless ``clip`` is False: states that are angles).
     """
     pasts = []
     for clip in scenario.start_clips:
@@ -186,5 +187,7 @@ def initial_past(hidden: np.ndarray, clip_index: np.ndarray, clip_names: list[st
     past = np.stack(pasts)
     noise = scenario.spec.get("initial_noise", 0.0)
     if noise:
-        past = np.clip(past + rng.normal(0.0, noise, size=past.shape), 0.0, 1.0)
+        past = past + rng.normal(0.0, noise, size=past.shape)
+        if clip:
+            past = np.clip(past, 0.0, 1.0)
     return past

@@ -21,7 +21,8 @@ from tdbn.models.crbm import ConditionalRBM
 from tdbn.motion.dataset import PARTS, build_dataset
 from tdbn.files import atomic_directory, atomic_output
 from tdbn.models.generator import Generator
-from tdbn.models.trained import load_crbm, load_rbm
+from tdbn.models.trained import load_model, load_rbm
+from tdbn.models.visible_crbm import VisibleCRBM
 from tdbn.models.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask
 from tdbn.experiments.scenarios import compile_scenario, initial_past, scenario_seed
 
@@ -71,6 +72,8 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
     data = artifacts.read_artifact(data_path, "data")
     spec = section["rbm"]
     mask = block_mask(data["part"], spec["hidden_per_part"], n_parts=len(PARTS))
+    if spec.get("mask", "block") == "dense":  # the ablation: every angle sees every hidden unit
+        mask = np.ones_like(mask)
     model = GaussianBernoulliRBM(
         n_hidden=mask.shape[1], mask=mask, random_state=stage_seed(section, "rbm"), verbose=True,
         **_training_params(spec),
@@ -98,44 +101,62 @@ def encode(section: dict[str, Any], data_path: str | Path, rbm_path: str | Path,
                                     inputs=[data_path, rbm_path])
 
 
-def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str | Path,
+def is_visible_crbm(section: dict[str, Any]) -> bool:
+    """The baseline ``model: visible_crbm``: a CRBM on the angles, no RBM below it."""
+    return section.get("model", "tdbn") == "visible_crbm"
+
+
+def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str | Path | None,
                output: str | Path) -> Path:
-    """``hidden.h5`` (+ clips and control of ``data.h5``) -> ``crbm.h5``."""
+    """``hidden.h5`` (+ clips and control of ``data.h5``) -> ``crbm.h5``.
+
+    With ``model: visible_crbm`` the CRBM is trained on the normalised angles of
+    ``data.h5`` instead (``hidden_path`` is None) and also stores ``past_to_hidden``.
+    """
     data = artifacts.read_artifact(data_path, "data")
-    hidden = artifacts.read_artifact(hidden_path, "hidden")["hidden"]
+    visible = is_visible_crbm(section)
+    states = data["normalized"] if visible else artifacts.read_artifact(hidden_path, "hidden")["hidden"]
     spec = section["crbm"]
     control = data["control"] if data["control"].shape[1] else None
-    model = ConditionalRBM(
+    estimator = VisibleCRBM if visible else ConditionalRBM
+    model = estimator(
         n_hidden=spec["hidden"], order=spec["order"], random_state=stage_seed(section, "crbm"), verbose=True,
         **_training_params(spec),
     )
     with _naming(section):
-        model.fit(hidden, data["clip_index"], control)
-    log(f"{section['experiment']}: CRBM order {spec['order']}, {spec['hidden']} top units "
-        f"({'clamped control' if control is not None else 'free'}), final reconstruction error "
+        model.fit(states, data["clip_index"], control)
+    log(f"{section['experiment']}: {'visible ' if visible else ''}CRBM order {spec['order']}, {spec['hidden']} "
+        f"top units ({'clamped control' if control is not None else 'free'}), final reconstruction error "
         f"{model.reconstruction_error_[-1]:.5f}")
+    extra = {"past_to_hidden": model.past_to_hidden_} if visible else {}
     return artifacts.write_artifact(
         output, "crbm",
         {
             "autoregressive": model.autoregressive_, "weights": model.weights_,
             "visible_bias": model.visible_bias_, "hidden_bias": model.hidden_bias_,
-            "history/reconstruction_error": model.reconstruction_error_,
+            "history/reconstruction_error": model.reconstruction_error_, **extra,
         },
-        section=section, inputs=[data_path, hidden_path],
+        section=section, inputs=[data_path] + ([] if visible else [hidden_path]),
+        attrs={"model": "visible_crbm"} if visible else None,
     )
 
 
-def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_path: str | Path,
-             hidden_path: str | Path, crbm_path: str | Path, output: str | Path) -> Path:
-    """The trained model -> ``generated/<scenario>.h5``: every run of one scenario."""
+def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_path: str | Path | None,
+             hidden_path: str | Path | None, crbm_path: str | Path, output: str | Path) -> Path:
+    """The trained model -> ``generated/<scenario>.h5``: every run of one scenario.
+
+    For the visible CRBM (no ``rbm_path``, ``hidden_path``) the state is the normalised
+    angles: its past starts from the training angles, and ``hidden`` holds the angles.
+    """
     data = artifacts.read_artifact(data_path, "data")
-    hidden = artifacts.read_artifact(hidden_path, "hidden")["hidden"]
-    rbm, crbm = load_rbm(rbm_path), load_crbm(crbm_path)
+    rbm, crbm = load_model(crbm_path, rbm_path)
+    states = data["normalized"] if rbm is None else artifacts.read_artifact(hidden_path, "hidden")["hidden"]
     compiled = compile_scenario(scenario, section["scenarios"][scenario], section)
     seeds = scenario_seed(section["seed"], scenario).spawn(2)
     rng_start, rng_run = (np.random.default_rng(s) for s in seeds)
     clip_names = list(data["clip_names"])
-    past = initial_past(hidden, data["clip_index"], clip_names, compiled, crbm.order, rng_start)
+    past = initial_past(states, data["clip_index"], clip_names, compiled, crbm.order, rng_start,
+                        clip=rbm is not None)
     control = None if compiled.control.shape[2] == 0 else np.swapaxes(compiled.control, 0, 1)
 
     def engine() -> Generator:
@@ -156,8 +177,11 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
             period_s = analysis.estimate_period(start, section["fps"])
             log(f"{scenario}: the reference run is not periodic; using the training period {period_s:.3f} s")
         delay = int(round(replay["delay_cycles"] * period_s * section["fps"]))
-        part_mask = np.repeat(np.arange(len(PARTS)) == PARTS.index(replay["part"]),
-                              section["rbm"]["hidden_per_part"])
+        if rbm is None:  # the visible CRBM: the part's own angle channels
+            part_mask = data["part"] == PARTS.index(replay["part"])
+        else:
+            part_mask = np.repeat(np.arange(len(PARTS)) == PARTS.index(replay["part"]),
+                                  section["rbm"]["hidden_per_part"])
 
         def clamp_schedule(frame: int):
             if frame < replay["from_frame"] or frame - delay < 0:
@@ -180,7 +204,7 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
             "start_clip": np.array(compiled.start_clips),
             **extra,
         },
-        section=section, inputs=[data_path, rbm_path, hidden_path, crbm_path],
+        section=section, inputs=[p for p in (data_path, rbm_path, hidden_path, crbm_path) if p is not None],
         attrs={"scenario": {"name": scenario, **compiled.spec}, "seed": section["seed"], "mode": compiled.mode,
                **attrs},
     )

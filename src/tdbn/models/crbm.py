@@ -275,13 +275,19 @@ class ConditionalRBM(BaseEstimator):
         out += dynamic_bias
         return logistic_(out)
 
-    def top_probability(self, visible, out=None):
-        """``p(h = 1 | v) = sigmoid(c + v @ W)``, shape (R, K2)."""
+    def top_probability(self, visible, out=None, past=None):
+        """``p(h = 1 | v) = sigmoid(c + v @ W)``, shape (R, K2); ``past`` is unused (no past-to-top weights)."""
         self._check_fitted()
         visible = np.asarray(visible, dtype=np.float64)
         out = np.dot(visible, self.weights_, out=out)
         out += self.hidden_bias_
         return logistic_(out)
+
+    def sample_visible_(self, probabilities, rng, uniforms):
+        """A binary sample of ``probabilities``, written over them (``uniforms`` a buffer of their shape)."""
+        rng.random(out=uniforms)
+        np.less(uniforms, probabilities, out=probabilities)
+        return probabilities
 
     def free_energy(self, visible, past):
         """``F(v | past) = -v . b* - sum_m softplus(c_m + v . W[:, m])``, shape (R,)."""

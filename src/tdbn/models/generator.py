@@ -4,6 +4,15 @@ A :class:`Generator` holds the past hidden states of ``R`` runs that advance tog
 as one batch. Each :meth:`Generator.step` samples the current 1st-hidden-layer state
 in the CRBM given the past (and the control, if any), applies the clamping hook,
 shifts the state into the past and decodes it to joint angles with the RBM.
+
+The model-specific part is a small interface, which the TDBN's
+:class:`~tdbn.models.crbm.ConditionalRBM` and the baseline
+:class:`~tdbn.models.visible_crbm.VisibleCRBM` both provide: ``autoregressive_``
+(order, S, S) and ``weights_`` (S, K) for the shapes, ``dynamic_bias(past)``,
+``visible_probability(h, dyn)`` (the state's conditional mean given the top layer and
+the past), ``top_probability(v, past=)`` and ``sample_visible_(mean, rng, scratch)``;
+decoding a state to angles is the RBM's ``decode`` (TDBN) or none (``rbm=None``: the
+visible CRBM's state is the angles).
 """
 
 from __future__ import annotations
@@ -35,10 +44,11 @@ class Generator:
 
     Parameters
     ----------
-    rbm : GaussianBernoulliRBM
-        Decodes a hidden state ``h`` to normalised angles ``b + W h``.
-    crbm : ConditionalRBM
-        The temporal layer over the RBM's hidden states.
+    rbm : GaussianBernoulliRBM or None
+        Decodes a hidden state ``h`` to normalised angles ``b + W h``; ``None``: the
+        temporal model's state is the normalised angles themselves (visible CRBM).
+    crbm : ConditionalRBM or VisibleCRBM
+        The temporal model (the interface in the module docstring).
     past_hidden : array (R, order, H) or (order, H)
         Initial past states; ``past_hidden[:, 0]`` is the most recent (t-1).
     mode : {"mean_field", "stochastic"}, default="mean_field"
@@ -103,7 +113,7 @@ class Generator:
         A = crbm.autoregressive_
         self.order, self.n_hidden = A.shape[0], A.shape[1]
         self.n_top = crbm.weights_.shape[1]
-        if rbm.weights_.shape[1] != self.n_hidden:
+        if rbm is not None and rbm.weights_.shape[1] != self.n_hidden:
             raise ValueError(
                 f"RBM has {rbm.weights_.shape[1]} hidden units, CRBM {self.n_hidden} visibles"
             )
@@ -128,7 +138,7 @@ class Generator:
             self._mean = self._std = None
         else:
             mean, std = normalizer
-            n_vis = rbm.weights_.shape[0]
+            n_vis = self.n_hidden if rbm is None else rbm.weights_.shape[0]
             self._mean = np.asarray(mean, dtype=np.float64).reshape(n_vis)
             self._std = np.asarray(std, dtype=np.float64).reshape(n_vis)
         self.frame = 0
@@ -187,7 +197,7 @@ class Generator:
 
     def _decode(self, hidden):
         """Joint angles of hidden states (..., H): the RBM's Gaussian mean, de-normalised."""
-        angles = self.rbm.decode(hidden)
+        angles = np.array(hidden, dtype=np.float64) if self.rbm is None else self.rbm.decode(hidden)
         if self._std is not None:
             angles *= self._std
             angles += self._mean
@@ -208,18 +218,18 @@ class Generator:
                 )
             crbm.visible_probability(np.broadcast_to(control, h.shape), dyn, out=v)
             if stochastic:
-                self._sample_(v, self._u_v)
+                crbm.sample_visible_(v, self.rng, self._u_v)
             self._clamp_(v, clamp)
         else:
             np.copyto(v, self._past[:, 0])
             self._clamp_(v, clamp)
             for _ in range(self.gibbs_iterations):
-                crbm.top_probability(v, out=h)
+                crbm.top_probability(v, out=h, past=self._past)
                 if stochastic:
                     self._sample_(h, self._u_h)
                 crbm.visible_probability(h, dyn, out=v)
                 if stochastic:
-                    self._sample_(v, self._u_v)
+                    crbm.sample_visible_(v, self.rng, self._u_v)
                 self._clamp_(v, clamp)
         past = self._past
         past[:, 1:] = past[:, :-1]  # overlapping in-place shift (numpy buffers it)

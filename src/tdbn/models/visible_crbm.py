@@ -1,0 +1,236 @@
+"""Conditional RBM directly on the joint angles: the baseline the thesis argues against.
+
+Taylor, Hinton and Roweis (NIPS 2006, 2007): Gaussian visibles of unit variance (the
+normalised angles of frame ``t``), binary hidden units, and the ``order`` previous
+frames acting through autoregressive visible-to-visible weights and directed
+past-visible-to-hidden weights. When a control is given the hidden units are clamped
+to it, exactly as the TDBN's CRBM clamps its top layer.
+"""
+
+from __future__ import annotations
+
+import sys
+from numbers import Integral, Real
+
+import numpy as np
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import validate_data
+
+from tdbn.models.crbm import training_windows
+from tdbn.models.rbm import TrainingDivergedError, check_fitted, logistic_
+
+__all__ = ["VisibleCRBM"]
+
+
+class VisibleCRBM(BaseEstimator):
+    r"""Gaussian-Bernoulli CRBM on the angles, trained by CD-k.
+
+    Notation: visible ``v_t`` (D real units of unit variance), hidden ``h`` (K binary
+    units, the control units when a control is given), past ``v_{t-1} .. v_{t-order}``.
+    ``A[k]`` (``autoregressive_``, (order, D, D)) maps the frame ``k + 1`` back to the
+    visibles, ``B[k]`` (``past_to_hidden_``, (order, D, K)) to the hidden units::
+
+        a*_t = a + sum_k v_{t-k-1} @ A[k]      (dynamic visible bias)
+        c*_t = c + sum_k v_{t-k-1} @ B[k]      (dynamic hidden bias)
+        E(v, h | past) = 1/2 ||v - a*||^2 - h . c* - v^T W h
+        p(v | h, past)   = N(a* + W h, I)
+        p(h_m = 1 | v, past) = sigmoid(c*_m + v . W[:, m])
+
+    CD-k per minibatch, as :class:`tdbn.models.crbm.ConditionalRBM` does it: ``h0`` is
+    ``p(h | v0, past)`` (free) or the control (clamped); a binary sample of ``h`` drives
+    the mean reconstruction ``v1 = a* + W h`` (the Gaussian's mean, the usual
+    mean-field reconstruction); ``h1 = p(h | v1, past)`` unclamped. Then::
+
+        dW = <v0 h0^T> - <v1 h1^T>       dA[k] = <past_k^T (v0 - v1)>
+        dB[k] = <past_k^T (h0 - h1)>     da = <v0 - v1>,  dc = <h0 - h1>
+
+    with momentum and L2 weight decay on ``W``, ``A`` and ``B`` (not the biases).
+    Initialisation: ``W``, ``A``, ``B`` ~ N(0, 0.01^2) (drawn in that order), biases 0.
+
+    Parameters
+    ----------
+    n_hidden : int, default=20
+        K: hidden units (the control's width when a control is given).
+    order : int, default=3
+    learning_rate, momentum, weight_decay, batch_size, n_epochs, cd_k, random_state,
+    verbose, max_error
+        As in :class:`tdbn.models.crbm.ConditionalRBM`.
+
+    Attributes
+    ----------
+    autoregressive_ : ndarray (order, D, D)
+    past_to_hidden_ : ndarray (order, D, K)
+    weights_ : ndarray (D, K)
+    visible_bias_ : ndarray (D,)
+    hidden_bias_ : ndarray (K,)
+    reconstruction_error_ : ndarray (n_epochs,)
+        Mean squared error per visible unit between ``v0`` and its reconstruction.
+    n_features_in_ : int
+        D.
+    """
+
+    def __init__(self, n_hidden=20, order=3, learning_rate=1e-3, momentum=0.9, weight_decay=2e-4,
+                 batch_size=10, n_epochs=100, cd_k=1, random_state=None, verbose=False, max_error=1e6):
+        self.n_hidden = n_hidden
+        self.order = order
+        self.learning_rate = learning_rate
+        self.momentum = momentum
+        self.weight_decay = weight_decay
+        self.batch_size = batch_size
+        self.n_epochs = n_epochs
+        self.cd_k = cd_k
+        self.random_state = random_state
+        self.verbose = verbose
+        self.max_error = max_error
+
+    # ----------------------------------------------------- the Generator's interface
+    def _past_flat(self, past):
+        check_fitted(self, "autoregressive_")
+        past = np.asarray(past, dtype=np.float64)
+        order, D = self.autoregressive_.shape[:2]
+        if past.shape[-2:] != (order, D):
+            raise ValueError(f"past must have shape (R, {order}, {D}), got {past.shape}")
+        return past.reshape(past.shape[:-2] + (order * D,))
+
+    def dynamic_bias(self, past, out=None):
+        """``a* = a + sum_k past[:, k] @ A[k]``, shape (R, D); ``past[:, 0]`` is t-1."""
+        flat = self._past_flat(past)
+        D = self.autoregressive_.shape[1]
+        out = np.dot(flat, self.autoregressive_.reshape(-1, D), out=out)
+        out += self.visible_bias_
+        return out
+
+    def visible_probability(self, hidden, dynamic_bias, out=None):
+        """The mean of ``p(v | h, past)``: ``a* + h @ W^T``, shape (R, D)."""
+        out = np.dot(np.asarray(hidden, dtype=np.float64), self.weights_.T, out=out)
+        out += dynamic_bias
+        return out
+
+    def top_probability(self, visible, out=None, past=None):
+        """``p(h = 1 | v, past) = sigmoid(c* + v @ W)``, shape (R, K)."""
+        out = np.dot(np.asarray(visible, dtype=np.float64), self.weights_, out=out)
+        out += self.hidden_bias_
+        if past is not None:
+            out += self._past_flat(past) @ self.past_to_hidden_.reshape(-1, self.weights_.shape[1])
+        return logistic_(out)
+
+    def sample_visible_(self, mean, rng, scratch):
+        """A sample of ``N(mean, I)`` written over ``mean`` (``scratch`` a buffer of its shape)."""
+        rng.standard_normal(out=scratch)
+        mean += scratch
+        return mean
+
+    def decode(self, visible):
+        """The state is the angles: a copy of ``visible``."""
+        return np.array(visible, dtype=np.float64)
+
+    @classmethod
+    def from_arrays(cls, autoregressive, past_to_hidden, weights, visible_bias, hidden_bias, **params):
+        """Rebuild a fitted model from stored arrays (the ``crbm.h5`` of a visible CRBM)."""
+        A = np.array(autoregressive, dtype=np.float64)
+        if A.ndim != 3 or A.shape[1] != A.shape[2]:
+            raise ValueError(f"autoregressive must have shape (order, D, D), got {A.shape}")
+        order, D = A.shape[:2]
+        W = np.array(weights, dtype=np.float64).reshape(D, -1)
+        model = cls(n_hidden=W.shape[1], order=order, **params)
+        model.autoregressive_ = A
+        model.past_to_hidden_ = np.array(past_to_hidden, dtype=np.float64).reshape(order, D, W.shape[1])
+        model.weights_ = W
+        model.visible_bias_ = np.array(visible_bias, dtype=np.float64).reshape(D)
+        model.hidden_bias_ = np.array(hidden_bias, dtype=np.float64).reshape(W.shape[1])
+        model.n_features_in_ = D
+        model.reconstruction_error_ = np.empty(0)
+        return model
+
+    # --------------------------------------------------------------------- training
+    def _validate(self, visible, sequence_index, control):
+        V = validate_data(self, visible, dtype=np.float64, ensure_min_samples=2)
+        seq = np.asarray(sequence_index)
+        if seq.shape != (V.shape[0],):
+            raise ValueError(f"sequence_index must have shape ({V.shape[0]},), got {seq.shape}")
+        for name in ("n_hidden", "order", "batch_size", "n_epochs", "cd_k"):
+            value = getattr(self, name)
+            least = 0 if name == "n_epochs" else 1
+            if not isinstance(value, Integral) or value < least:
+                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+        for name in ("learning_rate", "momentum", "weight_decay", "max_error"):
+            if not isinstance(getattr(self, name), Real):
+                raise ValueError(f"{name} must be a real number")
+        if control is not None:
+            control = np.asarray(control, dtype=np.float64)
+            if control.shape != (V.shape[0], self.n_hidden):
+                raise ValueError(f"control must have shape (T, n_hidden) = {(V.shape[0], self.n_hidden)}, "
+                                 f"got {control.shape}")
+        windows = training_windows(seq, self.order)
+        if windows.size == 0:
+            raise ValueError("no training window: every sequence is shorter than order + 1")
+        return V, windows, control
+
+    def fit(self, visible, sequence_index, control=None):
+        """Train on the windows of ``visible`` (T, D) with clip labels ``sequence_index`` (T,).
+
+        ``control`` (T, K) clamps the hidden units to the given values; ``None`` leaves them free.
+        """
+        V, windows, control = self._validate(visible, sequence_index, control)
+        rng = np.random.default_rng(self.random_state)
+        T, D = V.shape
+        K, order = self.n_hidden, self.order
+        W = rng.normal(0.0, 0.01, size=(D, K))
+        A = rng.normal(0.0, 0.01, size=(order * D, D))  # [A[0]; ...; A[order-1]]
+        B = rng.normal(0.0, 0.01, size=(order * D, K))
+        a, c = np.zeros(D), np.zeros(K)
+        params = (W, A, B, a, c)
+        velocity = [np.zeros_like(p) for p in params]
+        decayed = (True, True, True, False, False)
+        current = V[windows]
+        past = np.concatenate([V[windows - k - 1] for k in range(order)], axis=1)
+        n_win = windows.size
+        lr, mom, decay = float(self.learning_rate), float(self.momentum), float(self.weight_decay)
+        errors = np.zeros(self.n_epochs)
+        progress = None
+        if self.verbose:
+            from tqdm.auto import tqdm
+
+            progress = tqdm(total=self.n_epochs, desc="visible CRBM", file=sys.stderr, unit="epoch")
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                for epoch in range(self.n_epochs):
+                    order_rows = rng.permutation(n_win)
+                    sq_err = 0.0
+                    for start in range(0, n_win, self.batch_size):
+                        rows = order_rows[start : start + self.batch_size]
+                        v0, p = current[rows], past[rows]
+                        dyn_v, dyn_h = p @ A + a, p @ B + c
+                        h0 = control[windows[rows]] if control is not None else logistic_(v0 @ W + dyn_h)
+                        h = h0
+                        for step in range(self.cd_k):
+                            if not (control is not None and step == 0):
+                                h = (rng.random(h.shape) < h).astype(np.float64)
+                            v1 = dyn_v + h @ W.T
+                            h1 = logistic_(v1 @ W + dyn_h)
+                            h = h1
+                        diff = v0 - v1
+                        sq_err += float(np.sum(diff * diff))
+                        nb = len(rows)
+                        grads = ((v0.T @ h0 - v1.T @ h1) / nb, p.T @ diff / nb, p.T @ (h0 - h1) / nb,
+                                 diff.mean(axis=0), (h0 - h1).mean(axis=0))
+                        for param, vel, grad, decays in zip(params, velocity, grads, decayed):
+                            vel *= mom
+                            vel += lr * (grad - decay * param) if decays else lr * grad
+                            param += vel
+                    error = sq_err / (n_win * D)
+                    errors[epoch] = error
+                    if not np.isfinite(error) or error > self.max_error:
+                        raise TrainingDivergedError(f"visible CRBM diverged at epoch {epoch + 1} of "
+                                                    f"{self.n_epochs}: reconstruction error {error:g}")
+                    if progress is not None:
+                        progress.update(1)
+                        progress.set_postfix(error=f"{error:.4g}", refresh=False)
+        finally:
+            if progress is not None:
+                progress.close()
+        self.autoregressive_ = A.reshape(order, D, D)
+        self.past_to_hidden_ = B.reshape(order, D, K)
+        self.weights_, self.visible_bias_, self.hidden_bias_ = W, a, c
+        self.reconstruction_error_ = errors
+        return self

@@ -5,7 +5,8 @@ A study (``studies.<study>`` of the config) names base ``experiments``, ``varian
 ``crbm.order: 6``, ``rbm.mask: dense``, ``model: visible_crbm``; the variant
 ``shipped`` has no overrides and is always there) and ``seeds``. A variant may carry
 the reserved key ``experiments`` (a list) to apply to only some of the study's
-experiments (e.g. a control-unit size for walk_run alone). Each cell
+experiments (e.g. a control-unit size for walk_run alone; with none of them in the
+study it has no cells). Each cell
 (variant x seed x experiment) is named ``studies/<study>/<variant>/seed<N>/<experiment>``:
 its artefacts live under ``results/<cell>/`` with the layout of ``results/<experiment>/``.
 
@@ -61,6 +62,9 @@ def _set_path(spec: dict, path: str, value: Any, schema: dict) -> None:
         else:
             raise KeyError(path)
         if depth == len(keys) - 1:
+            if isinstance(value, dict) and "properties" in _resolve(schema, child):
+                # a whole group would silently drop the experiment's own keys of it
+                raise KeyError(f"{path} is a group of settings: give the dotted path of each (e.g. {path}.<key>)")
             target[key] = copy.deepcopy(value)
             return
         node = _resolve(schema, child)
@@ -86,8 +90,9 @@ def variant_config(config: dict[str, Any], experiment: str, overrides: dict[str,
     for path, value in overrides.items():
         try:
             _set_path(spec, path, value, schema)
-        except KeyError:
-            raise _study_error(study, variant, path, f"no such key in experiments.{experiment}") from None
+        except KeyError as exc:
+            problem = exc.args[0] if exc.args[0] != path else f"no such key in experiments.{experiment}"
+            raise _study_error(study, variant, path, problem) from None
     try:
         validate_config(result)
     except ConfigError as exc:
@@ -121,9 +126,11 @@ def study_cells(config: dict[str, Any], schema: dict) -> dict[str, dict[str, Any
             overrides = dict(overrides or {})
             only = overrides.pop(RESERVED, spec["experiments"])
             for experiment in only:
-                if experiment not in spec["experiments"]:
-                    raise _study_error(study, variant, RESERVED,
-                                       f"{experiment!r} is not one of the study's experiments")
+                if experiment not in config["experiments"]:
+                    raise _study_error(study, variant, RESERVED, f"no such experiment {experiment!r}")
+            # a variant restricted to experiments the study does not run (an overlay's
+            # smaller study) has no cells
+            for experiment in [e for e in spec["experiments"] if e in only]:
                 varied = variant_config(config, experiment, overrides, schema, study, variant)
                 for seed in seeds:
                     section = experiment_section(varied, experiment)

@@ -1,0 +1,139 @@
+"""Tests of tdbn.experiments.studies: cells, bad studies, shared artefacts and the tables."""
+
+from __future__ import annotations
+
+import copy
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from tdbn.experiments.config import ConfigError, load_config
+from tdbn.experiments.studies import (
+    all_sections,
+    artefact_owners,
+    check_unique_variants,
+    claims_table,
+    stage_keys,
+    summary_table,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture()
+def config():
+    return load_config(REPO / "config.yaml")
+
+
+def _study(config, **spec):
+    config = copy.deepcopy(config)
+    config["studies"] = {"mine": {"experiments": ["walk"], "seeds": [0, 1], **spec}}
+    return config
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ({"experiments": ["wlak"]}, "studies.mine key experiments: no such experiment 'wlak'"),
+        ({"variants": {"deep": {"crbm.depth": 2}}}, "studies.mine variant deep key crbm.depth: no such key"),
+        ({"variants": {"deep": {"crbm": {"order": 2}}}}, "studies.mine variant deep key crbm"),
+        ({"variants": {"neg": {"crbm.order": 0}}}, "studies.mine variant neg key crbm.order: "
+                                                   "config key experiments.walk.crbm.order"),
+        ({"variants": {"mask": {"rbm.mask": "sparse"}}}, "studies.mine variant mask key rbm.mask: "),
+        ({"seeds": []}, "studies.mine key seeds: no seeds"),
+        ({"variants": {"shipped": {"crbm.order": 2}}}, "studies.mine variant shipped"),
+    ],
+)
+def test_a_bad_study_names_study_variant_and_key(config, spec, message):
+    with pytest.raises(ConfigError) as error:
+        all_sections(_study(config, **spec))
+    assert message in str(error.value)
+    assert "\n" not in str(error.value)
+
+
+def test_two_variants_with_one_name_fail(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text("studies:\n  mine:\n    variants:\n      a: {crbm.order: 2}\n      b: {}\n"
+                    "      a: {crbm.order: 6}\n")
+    with pytest.raises(ConfigError, match=r"studies.mine variant a key variants: two variants named 'a' "
+                                          r"\(.*mine.yaml, line 6\)"):
+        check_unique_variants([path])
+    check_unique_variants([REPO / "config.yaml"])
+
+
+def test_cells_apply_overrides_seeds_and_labels(config):
+    sections = all_sections(_study(config, variants={"order6": {"crbm.order": 6},
+                                                      "dense": {"rbm.mask": "dense"}}))
+    cell = sections["studies/mine/order6/seed1/walk"]
+    assert cell["crbm"]["order"] == 6 and cell["seed"] == 1
+    assert cell["crbm"]["hidden"] == config["defaults"]["crbm"]["hidden"]  # defaults still apply
+    assert cell["cell"] == {"study": "mine", "variant": "order6", "overrides": {"crbm.order": 6}}
+    assert sections["studies/mine/dense/seed0/walk"]["rbm"]["mask"] == "dense"
+    assert sections["studies/mine/shipped/seed0/walk"]["cell"]["overrides"] == {}
+
+
+def test_no_work_done_twice(config):
+    sections = all_sections(config)
+    owners = artefact_owners(sections)
+    # shipped at the config's seed 0 is the default DAG's experiment, every artefact of it
+    for experiment in ("walk", "walk_run", "three_motions"):
+        assert set(owners[f"studies/robustness/shipped/seed0/{experiment}"].values()) == {experiment}
+    # data.h5 does not depend on the seed; the models do
+    seed3 = owners["studies/robustness/shipped/seed3/walk"]
+    assert seed3["data.h5"] == "walk"
+    assert seed3["rbm.h5"] == seed3["crbm.h5"] == seed3["metrics"] == "studies/robustness/shipped/seed3/walk"
+    # the sweep's 1-unit variant is walk_run's model: only its metrics (fewer scenarios) are its own
+    units1 = owners["walk_run_units1"]
+    assert {units1[name] for name in ("data.h5", "rbm.h5", "hidden.h5", "crbm.h5")} == {"walk_run"}
+    assert units1["generated/walk_to_run.h5"] == "walk_run"
+    assert units1["metrics"] == "walk_run_units1"
+    # the ablation's 5 units at seed 0 share the sweep's variant's model
+    assert owners["studies/ablations/units5/seed0/walk_run"]["crbm.h5"] == "walk_run_units5"
+    # a visible CRBM has no RBM, and its CRBM is its own
+    visible = owners["studies/ablations/visible_crbm/seed0/walk"]
+    assert "rbm.h5" not in visible and visible["crbm.h5"] == "studies/ablations/visible_crbm/seed0/walk"
+    # changing any setting that makes an artefact changes its key
+    walk = sections["walk"]
+    keys = stage_keys(walk)
+    changed = copy.deepcopy(walk)
+    changed["generate"]["gibbs_iterations"] = 2
+    other = stage_keys(changed)
+    assert other["crbm.h5"] == keys["crbm.h5"] and other["generated/walk_long.h5"] != keys["generated/walk_long.h5"]
+
+
+def test_tables_hold_every_row_and_summarise_seeds(tmp_path):
+    cells = []
+    for seed, (value, ok) in enumerate([(0.9, True), (1.3, False), (1.0, True)]):
+        path = tmp_path / f"summary{seed}.csv"
+        pd.DataFrame({"metric": ["ratio", "period_s"], "value": [value, 1.1 + seed],
+                      "target": ["within 10% of 1", None], "ok": [ok, None]}).to_csv(path, index=False)
+        cells.append({"study": "s", "variant": "shipped", "seed": seed, "experiment": "walk", "summary": path})
+    claims = claims_table(cells)
+    assert list(claims.columns) == ["study", "variant", "seed", "experiment", "metric", "value", "target", "ok"]
+    assert len(claims) == 6
+    summary = summary_table(claims)
+    assert len(summary) == 1  # only the metric with a target
+    row = summary.iloc[0]
+    assert row["n_seeds"] == 3 and row["pass_rate"] == pytest.approx(2 / 3)
+    assert row["mean"] == pytest.approx(16 / 15) and row["std"] == pytest.approx(pd.Series([0.9, 1.3, 1.0]).std())
+    assert (row["min"], row["max"]) == (0.9, 1.3)
+
+
+@pytest.mark.slow
+def test_snakemake_stops_at_dag_start_on_a_bad_study(tmp_path, cmu_root):
+    overlay = tmp_path / "bad.yaml"
+    overlay.write_text(yaml.safe_dump({"studies": {"ablations": {"variants": {"order0": {"crbm.order": 0}}}}}))
+    result = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-n", "-s", str(REPO / "Snakefile"), "-d", str(tmp_path),
+         "--configfile", str(REPO / "config.yaml"), str(overlay)],
+        capture_output=True, text=True, env={**os.environ, "TDBN_CMU_ROOT": str(cmu_root)}, timeout=300,
+    )
+    assert result.returncode != 0
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert lines[-1].startswith("error: studies.ablations variant order0 key crbm.order:"), result.stderr[-2000:]
+    assert not (tmp_path / "results").exists()

@@ -137,3 +137,47 @@ def test_snakemake_stops_at_dag_start_on_a_bad_study(tmp_path, cmu_root):
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert lines[-1].startswith("error: studies.ablations variant order0 key crbm.order:"), result.stderr[-2000:]
     assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.slow
+def test_ablations_study_on_the_smoke_overlay(tmp_path, cmu_root):
+    """CI's run of `snakemake study_ablations` (smoke overlay, walk, seeds 0 and 1)."""
+    from tdbn import artifacts
+    from tests.test_pipeline import snakemake
+
+    overlay = REPO / "tests" / "config" / "studies_smoke.yaml"
+    result = snakemake(tmp_path, cmu_root, "study_ablations", "results/walk/metrics", overlays=(overlay,))
+    study = tmp_path / "results" / "studies" / "ablations"
+    claims = pd.read_csv(study / "claims.csv", dtype={"target": str})
+    variants = {"shipped", "visible_crbm", "dense", "order1", "order2", "order6",
+                "hidden_per_part10", "hidden_per_part60"}
+    assert set(claims["variant"]) == variants
+    cells = claims.groupby(["variant", "seed", "experiment"]).size()
+    assert len(cells) == 16 and cells.nunique() == 1  # every cell, every row of its summary
+    # seed 0 of shipped is the default DAG's experiment, exactly
+    default = pd.read_csv(tmp_path / "results/walk/metrics/summary.csv", dtype={"target": str})
+    shipped0 = claims[(claims["variant"] == "shipped") & (claims["seed"] == 0)].reset_index(drop=True)
+    pd.testing.assert_frame_equal(shipped0[["metric", "value", "target", "ok"]].fillna(""),
+                                  default.fillna(""), check_dtype=False)
+    shipped1 = claims[(claims["variant"] == "shipped") & (claims["seed"] == 1)]
+    assert not (shipped1["value"].to_numpy() == shipped0["value"].to_numpy()).all()  # seeds differ
+    summary = pd.read_csv(study / "summary.csv")
+    for metric in ("training_s", "generation_frames_per_s", "claims_pass_rate"):
+        assert set(summary.loc[summary["metric"] == metric, "variant"]) == variants
+    assert (study / "claims.png").stat().st_size > 10_000
+    # a cell's artefacts record it; the visible CRBM has its own file and no RBM
+    cell = tmp_path / "results/studies/ablations/visible_crbm/seed1/walk"
+    crbm = artifacts.read_artifact(cell / "crbm.h5", "crbm")
+    assert (crbm.attrs["study"], crbm.attrs["variant"], crbm.attrs["model"]) == ("ablations", "visible_crbm",
+                                                                                  "visible_crbm")
+    assert crbm["past_to_hidden"].shape[1:] == (56, crbm["weights"].shape[1])
+    assert not (cell / "rbm.h5").exists() and not (cell / "hidden.h5").exists()
+    assert artifacts.read_artifact(cell / "generated/left_leg_shift.h5", "generated")["angles"].shape[-1] == 56
+    # no work done twice: one data.h5, one model per seed and variant, nothing under shipped/seed0
+    assert len(list((tmp_path / "results").rglob("data.h5"))) == 1
+    assert not (study / "shipped" / "seed0").exists()
+    # one RBM per seed and RBM setting (shipped, dense, hidden_per_part10, 60): the orders share it
+    assert len(list((tmp_path / "results").rglob("rbm.h5"))) == 8
+    dense = artifacts.read_artifact(tmp_path / "results/studies/ablations/dense/seed0/walk/rbm.h5", "rbm")
+    assert dense["mask"].all() and dense.attrs["overrides"] == '{"rbm.mask": "dense"}'
+    assert result.returncode == 0

@@ -12,7 +12,9 @@ Every file carries the root attributes of the contract (``../shared/DESIGN.md``)
 ``inputs``         JSON object: path of each input file -> its SHA-256
 =================  =====================================================
 
-plus stage-specific attributes, and for the cells of a study (``results/studies/...``)
+plus stage-specific attributes (a ``crbm.h5`` of ``model: visible_crbm`` has the root
+attribute ``model`` and the dataset ``past_to_hidden`` (order, 56, K), and no ``rbm.h5``
+or ``hidden.h5`` beside it), and for the cells of a study (``results/studies/...``)
 ``study``, ``variant`` and ``overrides`` (JSON of the variant's dotted keys). Arrays are float64 unless the contract says
 otherwise; strings are UTF-8. A write goes to a temporary file beside the
 target, is flushed to disk and then renamed over the target, so a stage that

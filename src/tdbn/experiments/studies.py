@@ -320,29 +320,34 @@ def cell_costs(cell: dict[str, Any]) -> dict[str, float]:
     ``cell["train_benchmarks"]``: the ``benchmark:`` TSVs of the training stages (RBM,
     encoding and CRBM, or the visible CRBM alone); ``cell["generate_benchmarks"]``:
     (TSV, generated/<scenario>.h5) pairs. Frames/s is every run's frames over the
-    generate jobs' wall time, process start and file writes included. NaN where a
-    benchmark is missing (a results folder copied without them).
+    generate jobs' wall time, process start and file writes included; the ``_cpu``
+    twins use the jobs' CPU time instead, which a loaded machine disturbs less. NaN
+    where a benchmark is missing (a results folder copied without them).
     """
     import h5py
     import pandas as pd
 
-    def seconds(path):
+    def seconds(path, column):
         try:
-            return float(pd.read_csv(path, sep="\t")["s"].iloc[0])
+            return float(pd.read_csv(path, sep="\t")[column].iloc[0])
         except (OSError, KeyError, IndexError, ValueError):
             return math.nan
 
-    training = sum(seconds(path) for path in cell["train_benchmarks"])
-    frames, wall = 0, 0.0
-    for tsv, generated in cell["generate_benchmarks"]:
-        with h5py.File(generated, "r") as handle:
-            shape = handle["angles"].shape
-        frames += shape[0] * shape[1]
-        wall += seconds(tsv)
-    return {"training_s": training, "generation_frames_per_s": frames / wall if wall > 0 else math.nan}
+    costs = {}
+    for column, suffix in (("s", ""), ("cpu_time", "_cpu")):
+        frames, spent = 0, 0.0
+        for tsv, generated in cell["generate_benchmarks"]:
+            with h5py.File(generated, "r") as handle:
+                shape = handle["angles"].shape
+            frames += shape[0] * shape[1]
+            spent += seconds(tsv, column)
+        costs[f"training{suffix}_s"] = sum(seconds(path, column) for path in cell["train_benchmarks"])
+        costs[f"generation_frames_per{suffix}_s"] = frames / spent if spent > 0 else math.nan
+    return costs
 
 
-COST_METRICS = ("training_s", "generation_frames_per_s", "claims_pass_rate")
+COST_METRICS = ("training_s", "training_cpu_s", "generation_frames_per_s", "generation_frames_per_cpu_s",
+                "claims_pass_rate")
 
 
 def cost_rows(claims, cells: list[dict[str, Any]]):

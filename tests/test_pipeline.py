@@ -26,7 +26,7 @@ pytestmark = pytest.mark.slow
 
 
 def snakemake(workdir: Path, cmu_root: Path, *targets: str, config: tuple[str, ...] = (),
-              overlays: tuple[Path, ...] = (), check: bool = True) -> subprocess.CompletedProcess:
+              overlays: tuple[Path, ...] = (), check: bool = True, timeout: int = 600) -> subprocess.CompletedProcess:
     """Run the real Snakefile in ``workdir`` over config.yaml + the smoke overlay (+ ``overlays``)."""
     command = [
         sys.executable, "-m", "snakemake", *(targets or ("all",)), "-s", str(REPO / "Snakefile"),
@@ -36,7 +36,7 @@ def snakemake(workdir: Path, cmu_root: Path, *targets: str, config: tuple[str, .
     if config:
         command += ["--config", *config]
     env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root), "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout)
     if check and result.returncode != 0:
         raise AssertionError(f"snakemake failed ({result.returncode}):\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}")
     return result

@@ -146,7 +146,9 @@ def test_ablations_study_on_the_smoke_overlay(tmp_path, cmu_root):
     from tests.test_pipeline import snakemake
 
     overlay = REPO / "tests" / "config" / "studies_smoke.yaml"
-    result = snakemake(tmp_path, cmu_root, "study_ablations", "results/walk/metrics", overlays=(overlay,))
+    # about 110 short jobs: 2 minutes on an idle 2-core machine, far longer on a loaded one
+    result = snakemake(tmp_path, cmu_root, "study_ablations", "results/walk/metrics", overlays=(overlay,),
+                       timeout=3600)
     study = tmp_path / "results" / "studies" / "ablations"
     claims = pd.read_csv(study / "claims.csv", dtype={"target": str})
     variants = {"shipped", "visible_crbm", "dense", "order1", "order2", "order6",

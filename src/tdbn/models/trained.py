@@ -6,6 +6,8 @@
 same code the estimators run) on the stored arrays, numpy only, so that a stage that
 encodes or generates does not import scikit-learn. ``estimator()`` gives the fitted
 scikit-learn estimator when one is needed (to train further, ``get_params``, ...).
+A ``crbm.h5`` whose root attribute ``model`` is ``visible_crbm`` holds the baseline CRBM
+on the angles (:class:`tdbn.models.visible_crbm.VisibleCRBM`), which has no RBM below it.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from tdbn.models.conditionals import (
     CRBMConditionals, RBMConditionals, crbm_fitted_attributes, rbm_fitted_attributes,
 )
 
-__all__ = ["TrainedCRBM", "TrainedRBM", "load_crbm", "load_rbm"]
+__all__ = ["TrainedCRBM", "TrainedRBM", "load_crbm", "load_model", "load_rbm"]
 
 
 class TrainedRBM(RBMConditionals):
@@ -58,7 +60,27 @@ def load_rbm(path: str | Path) -> TrainedRBM:
     return TrainedRBM(a["weights"], a["visible_bias"], a["hidden_bias"], a["mask"])
 
 
-def load_crbm(path: str | Path) -> TrainedCRBM:
-    """The CRBM of ``crbm.h5``."""
+def load_crbm(path: str | Path):
+    """The temporal model of ``crbm.h5``: the TDBN's CRBM (:class:`TrainedCRBM`), or the visible CRBM baseline."""
     a = artifacts.read_artifact(path, "crbm")
+    if a.attrs.get("model", "tdbn") == "visible_crbm":
+        from tdbn.models.visible_crbm import VisibleCRBM  # the baseline only: keeps the TDBN path light
+
+        if "past_to_hidden" not in a.datasets:
+            raise artifacts.ArtifactError(f"{path}: a visible_crbm artefact without dataset 'past_to_hidden'")
+        return VisibleCRBM.from_arrays(a["autoregressive"], a["past_to_hidden"], a["weights"],
+                                       a["visible_bias"], a["hidden_bias"])
     return TrainedCRBM(a["autoregressive"], a["weights"], a["visible_bias"], a["hidden_bias"])
+
+
+def load_model(crbm_path: str | Path, rbm_path: str | Path | None = None):
+    """``(rbm or None, temporal model)``: what a :class:`~tdbn.models.generator.Generator` takes.
+
+    The TDBN needs ``rbm_path``; the visible CRBM has no RBM (``None``: its state is the angles).
+    """
+    temporal = load_crbm(crbm_path)
+    if not isinstance(temporal, TrainedCRBM):
+        return None, temporal
+    if rbm_path is None:
+        raise artifacts.ArtifactError(f"{crbm_path}: a TDBN's CRBM needs its rbm.h5")
+    return load_rbm(rbm_path), temporal

@@ -10,14 +10,20 @@ small 2nd hidden layer, which holds the control units when a control is given
 from __future__ import annotations
 
 import sys
-from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator
 from scipy.linalg.blas import daxpy as _daxpy
 from threadpoolctl import threadpool_limits
 
-from tdbn.models.rbm import TrainingDivergedError, accumulate_product_, check_fitted, logistic_
+from tdbn.models.rbm import (
+    TrainingDivergedError,
+    accumulate_product_,
+    check_fitted,
+    check_hyperparameters,
+    logistic_,
+    validate_frames,
+)
 
 __all__ = ["ConditionalRBM", "TrainingDivergedError", "training_windows"]
 
@@ -320,22 +326,11 @@ class ConditionalRBM(BaseEstimator):
 
     # ------------------------------------------------------------------- training
     def _validate(self, visible, sequence_index, control):
-        V = np.asarray(visible, dtype=np.float64)
-        if V.ndim != 2:
-            raise ValueError(f"visible must be 2-D (T, H), got {V.shape}")
-        if not np.isfinite(V).all():
-            raise ValueError("visible contains NaN or infinity")
-        seq = np.asarray(sequence_index)
+        V = validate_frames(self, visible, reset=True)
+        seq = np.zeros(V.shape[0], dtype=np.intp) if sequence_index is None else np.asarray(sequence_index)
         if seq.shape != (V.shape[0],):
             raise ValueError(f"sequence_index must have shape ({V.shape[0]},), got {seq.shape}")
-        for name in ("n_hidden", "order", "batch_size", "n_epochs", "cd_k"):
-            value = getattr(self, name)
-            least = 0 if name in ("n_hidden", "n_epochs") else 1
-            if not isinstance(value, Integral) or value < least:
-                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
-        for name in ("learning_rate", "momentum", "weight_decay", "max_error"):
-            if not isinstance(getattr(self, name), Real):
-                raise ValueError(f"{name} must be a real number")
+        check_hyperparameters(self, {"n_hidden": 0, "order": 1, "batch_size": 1, "n_epochs": 0, "cd_k": 1})
         if control is not None:
             control = np.asarray(control, dtype=np.float64)
             if control.shape != (V.shape[0], self.n_hidden):
@@ -345,11 +340,15 @@ class ConditionalRBM(BaseEstimator):
                 )
         windows = training_windows(seq, self.order)
         if windows.size == 0:
-            raise ValueError("no training window: every sequence is shorter than order + 1")
+            raise ValueError(f"no training window: every sequence is shorter than order + 1 = {self.order + 1} "
+                             f"frames (n_samples = {V.shape[0]})")
         return V, windows, control
 
-    def fit(self, visible, sequence_index, control=None):
+    def fit(self, visible, sequence_index=None, control=None):
         """Train on the windows of ``visible`` (T, H) with clip labels ``sequence_index`` (T,).
+
+        ``sequence_index`` None: the rows are one sequence. (In sklearn's estimator checks
+        the target ``y`` takes this place: a window never spans two different labels.)
 
         ``control`` (T, K2) clamps the top layer to the given values (see the class
         docstring); ``None`` leaves it free.

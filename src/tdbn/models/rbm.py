@@ -17,6 +17,7 @@ from scipy.linalg.blas import dgemm as _dgemm
 from scipy.special import expit
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.exceptions import NotFittedError
+from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
 from tdbn.errors import TrainingDivergedError
@@ -27,7 +28,9 @@ __all__ = [
     "accumulate_product_",
     "block_mask",
     "check_fitted",
+    "check_hyperparameters",
     "logistic_",
+    "validate_frames",
 ]
 
 
@@ -35,6 +38,36 @@ def check_fitted(model, attribute: str) -> None:
     """Cheap stand-in for sklearn's check_is_fitted (the models' conditionals run per frame)."""
     if not hasattr(model, attribute):
         raise NotFittedError(f"This {type(model).__name__} is not fitted yet: call fit first.")
+
+
+def validate_frames(model, X, *, reset: bool) -> np.ndarray:
+    """``X`` as a finite float64 (n_frames, n_features) array, checked by sklearn's own helpers.
+
+    The one input check of every model here (RBM, CRBM, visible CRBM): 2-D, real, dense
+    (sparse input is refused with sklearn's message), finite, at least one frame and one
+    feature. ``reset=True`` (fit) records ``n_features_in_``; ``reset=False`` (after fit)
+    first checks the model is fitted, then that the width matches ``n_features_in_``.
+    Valid float64 input comes back unchanged (no copy), so results stay bitwise the same.
+    """
+    if not reset:
+        check_is_fitted(model)
+    return validate_data(model, X, reset=reset, dtype=np.float64)
+
+
+def check_hyperparameters(model, integers: dict[str, int], reals=("learning_rate", "momentum",
+                                                                   "weight_decay", "max_error")) -> None:
+    """Raise ``ValueError`` naming a hyperparameter that is not an integer >= its least value or not real.
+
+    ``integers`` maps each integer parameter to its least allowed value.
+    """
+    for name, least in integers.items():
+        value = getattr(model, name)
+        if not isinstance(value, Integral) or value < least:
+            raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    for name in reals:
+        value = getattr(model, name)
+        if not isinstance(value, Real):
+            raise ValueError(f"{name} must be a real number, got {value!r}")
 
 
 def block_mask(part_of_visible, hidden_per_part: int, n_parts: int | None = None) -> np.ndarray:
@@ -307,9 +340,8 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
         check_fitted(self, "weights_")
 
     def transform(self, X):
-        """Hidden probabilities ``p(h = 1 | v)``, shape ``(..., n_hidden)``."""
-        self._check_fitted()
-        X = np.asarray(X, dtype=np.float64)
+        """Hidden probabilities ``p(h = 1 | v)`` of frames ``X`` (n_frames, n_visible): (n_frames, n_hidden)."""
+        X = validate_frames(self, X, reset=False)
         return expit(X @ self.weights_ + self.hidden_bias_)
 
     def decode(self, hidden):
@@ -345,19 +377,8 @@ class GaussianBernoulliRBM(TransformerMixin, BaseEstimator):
 
     # ------------------------------------------------------------------- training
     def _validate(self, X):
-        X = np.asarray(X, dtype=np.float64)
-        if X.ndim != 2 or X.shape[0] == 0:
-            raise ValueError(f"X must be a non-empty 2-D array (n_frames, n_visible), got {X.shape}")
-        if not np.isfinite(X).all():
-            raise ValueError("X contains NaN or infinity")
-        for name in ("n_hidden", "batch_size", "n_epochs", "cd_k"):
-            value = getattr(self, name)
-            least = 0 if name == "n_epochs" else 1
-            if not isinstance(value, Integral) or value < least:
-                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
-        for name in ("learning_rate", "momentum", "weight_decay", "max_error"):
-            if not isinstance(getattr(self, name), Real):
-                raise ValueError(f"{name} must be a real number")
+        X = validate_frames(self, X, reset=True)
+        check_hyperparameters(self, {"n_hidden": 1, "batch_size": 1, "n_epochs": 0, "cd_k": 1})
         n_visible = X.shape[1]
         if self.mask is None:
             mask = np.ones((n_visible, self.n_hidden), dtype=bool)

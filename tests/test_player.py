@@ -30,6 +30,7 @@ import yaml
 from tdbn import artifacts
 from tdbn.experiments import stages
 from tdbn.experiments.config import config_sha256
+from tdbn.models.trained import load_experiment
 from tdbn.render.player import (
     PlayerError,
     PlayerModel,
@@ -75,7 +76,7 @@ def tiny(tmp_path_factory, cmu_root):
 @pytest.fixture(scope="module")
 def tiny_model(tiny, cmu_root) -> PlayerModel:
     results, configs = tiny
-    return PlayerModel.load("three_motions", results, configs, cmu_root=str(cmu_root))
+    return PlayerModel.load("three_motions", results, configs)
 
 
 @pytest.fixture()
@@ -90,6 +91,7 @@ def _consistent(base: Path, section: dict) -> bool:
     """All four artefacts made with ``section`` and each made from the others (not mid-rebuild)."""
     try:
         files = {name: artifacts.read_artifact(base / f"{name}.h5", name) for name in STAGES}
+        load_experiment(base)  # the skeleton copy is there and matches
     except Exception:  # noqa: BLE001 (missing, half-written, old schema: train our own)
         return False
     if any(a.attrs.get("config_sha256") != config_sha256(section) for a in files.values()):
@@ -122,6 +124,8 @@ def trained_results(tmp_path_factory, cmu_root) -> Path:
         base.mkdir(parents=True)
         for name in STAGES:
             shutil.copy2(source / f"{name}.h5", base / f"{name}.h5")
+        if (source / "skeleton.asf").is_file():
+            shutil.copy2(source / "skeleton.asf", base / "skeleton.asf")
         if _consistent(base, section):
             print(f"\ntrained model: copied from {source}")
             return target / "results"
@@ -379,7 +383,7 @@ def test_config_describes_the_experiment(server, tiny_model):
 
 def test_gait_experiment_takes_a_level(tiny, cmu_root):
     results, configs = tiny
-    model = PlayerModel.load("walk_run", results, configs, cmu_root=str(cmu_root))
+    model = PlayerModel.load("walk_run", results, configs)
     assert model.describe()["levels"] == {"walk": 0.0, "run": 1.0}
     session = Session(model, model.default_control())
     assert session.next_frame()["control"] == {"motion": "walk", "level": 0.0}
@@ -406,14 +410,19 @@ def test_gait_experiment_takes_a_level(tiny, cmu_root):
 
 
 class PlayerProcess:
-    """``python -m tdbn.cli.player`` on a free loopback port."""
+    """``python -m tdbn.cli.player`` on a free loopback port.
 
-    def __init__(self, results: Path, cmu_root: Path, experiment: str = "three_motions", configs=(CONFIG,)):
-        env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root), "PYTHONUNBUFFERED": "1"}
+    Run as after the README's first command: without ``TDBN_CMU_ROOT`` and in a folder
+    with no ``data/cmu``, so the skeleton can only come from what the pipeline wrote.
+    """
+
+    def __init__(self, results: Path, experiment: str = "three_motions", configs=(CONFIG,)):
+        env = {key: value for key, value in os.environ.items() if key != "TDBN_CMU_ROOT"}
+        env["PYTHONUNBUFFERED"] = "1"
         self.process = subprocess.Popen(
             [sys.executable, "-m", "tdbn.cli.player", "--experiment", experiment, "--results", str(results),
              "--port", "0", "--configfile", *map(str, configs)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=results.parent,
         )
         self.url = None
         lines = []
@@ -455,7 +464,7 @@ def _labels_after(history: list[dict], t0: float, t1: float) -> list[dict]:
 @pytest.mark.slow
 def test_player_in_chromium(chromium, trained_results, cmu_root, tmp_path):
     from browser import Browser
-    player = PlayerProcess(trained_results, cmu_root)
+    player = PlayerProcess(trained_results)
     try:
         with Browser(tmp_path, chromium) as browser:
             page = browser.new_page()
@@ -541,7 +550,7 @@ def test_gait_player_in_chromium(chromium, tiny, cmu_root, tmp_path):
     from browser import Browser
 
     results, configs = tiny
-    player = PlayerProcess(results, cmu_root, "walk_run", configs)
+    player = PlayerProcess(results, "walk_run", configs)
     try:
         with Browser(tmp_path, chromium) as browser:
             page = browser.new_page()
@@ -571,3 +580,72 @@ def test_gait_player_in_chromium(chromium, tiny, cmu_root, tmp_path):
     finally:
         err = player.stop()
     assert "Traceback" not in err, err
+
+
+# ----------------------------------------------------------------------------- the skeleton the pipeline wrote
+
+
+def test_trained_experiment_carries_its_skeleton_and_root(tiny, cmu_root):
+    """data.h5 names the ASF copied beside it and the held root: the CMU files are not needed again."""
+    from tdbn.motion.acclaim import read_asf
+    from tdbn.motion.export import root_pose_from_clips
+
+    results, configs = tiny
+    base = results / "three_motions"
+    trained = load_experiment(base)
+    assert trained.data.attrs["skeleton"] == "skeleton.asf"
+    assert trained.skeleton_path == base / "skeleton.asf"
+    asf = cmu_root / "subjects" / "02" / "02.asf"
+    assert (base / "skeleton.asf").read_bytes() == asf.read_bytes()
+    assert trained.skeleton.channels() == read_asf(asf).channels()
+    _, section = load_section("three_motions", configs)
+    expected = root_pose_from_clips(cmu_root, section["clips"], fps=section["fps"])
+    assert trained.root_pose.height == expected.height
+    assert trained.root_pose.rotation == expected.rotation
+
+
+def _copy_experiment(source: Path, target: Path, skip=()) -> Path:
+    target.mkdir(parents=True)
+    for path in source.iterdir():
+        if path.is_file() and path.name not in skip:
+            shutil.copy2(path, target / path.name)
+    return target
+
+
+def test_play_without_the_skeleton_copy_says_what_to_rerun(tiny, tmp_path):
+    results, configs = tiny
+    base = _copy_experiment(results / "three_motions", tmp_path / "results" / "three_motions", {"skeleton.asf"})
+    with pytest.raises(artifacts.ArtifactError, match=r"skeleton\.asf: missing.*--forcerun preprocess"):
+        load_experiment(base)
+    env = {key: value for key, value in os.environ.items() if key != "TDBN_CMU_ROOT"}
+    result = subprocess.run([sys.executable, "-m", "tdbn", "play", "--experiment", "three_motions", "--results",
+                             str(tmp_path / "results"), "--port", "0", "--configfile", *map(str, configs)],
+                            capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert result.returncode == 1
+    assert result.stderr.startswith("error: ") and "skeleton.asf: missing" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+    (base / "skeleton.asf").write_text("# not the copy data.h5 records\n")
+    with pytest.raises(artifacts.ArtifactError, match="SHA-256"):
+        load_experiment(base)
+
+
+def test_export_of_a_trained_experiment_needs_no_cmu_files(tiny, tmp_path, monkeypatch):
+    """``export --generated G --data data.h5`` alone: skeleton and root from what the pipeline wrote."""
+    from tdbn.cli import main
+    from tdbn.motion.acclaim import read_amc, read_asf
+
+    results, configs = tiny
+    base = results / "three_motions"
+    _, section = load_section("three_motions", configs)
+    generated = tmp_path / "bend_hold.h5"
+    stages.generate(section, "bend_hold", base / "data.h5", base / "rbm.h5", base / "hidden.h5",
+                    base / "crbm.h5", generated)
+    monkeypatch.delenv("TDBN_CMU_ROOT", raising=False)
+    monkeypatch.chdir(tmp_path)
+    amc = tmp_path / "bend_hold.amc"
+    assert main(["export", "--generated", str(generated), "--data", str(base / "data.h5"), "--amc", str(amc),
+                 "--bvh", str(tmp_path / "bend_hold.bvh")]) == 0
+    trained = load_experiment(base)
+    assert amc.with_suffix(".asf").read_bytes() == (base / "skeleton.asf").read_bytes()
+    back = read_amc(amc, read_asf(amc.with_suffix(".asf")))
+    np.testing.assert_array_equal(back.root[:, 1], trained.root_pose.height)

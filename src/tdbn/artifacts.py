@@ -12,7 +12,17 @@ Every file carries the root attributes of the contract (``../shared/DESIGN.md``)
 ``inputs``         JSON object: path of each input file -> its SHA-256
 =================  =====================================================
 
-plus stage-specific attributes. Arrays are float64 unless the contract says
+plus stage-specific attributes. ``data.h5`` also names the skeleton the pipeline
+copied beside it, so that nothing reading a trained experiment needs the CMU files:
+
+=================  =====================================================
+``skeleton``       the ASF copy, relative to data.h5's folder (``skeleton.asf``)
+``skeleton_sha256`` its SHA-256
+``root_pose``      JSON ``{"height": TY, "rotation": [RX, RY, RZ]}``: the held
+                   root of the export convention over the training frames
+=================  =====================================================
+
+(files from an older pipeline lack them). Arrays are float64 unless the contract says
 otherwise; strings are UTF-8. A write goes to a temporary file beside the
 target, is flushed to disk and then renamed over the target, so a stage that
 fails or is killed never leaves a partial artefact at the output path.

@@ -56,8 +56,8 @@ def generated_files(wildcards):
 
 
 def skeleton_file(wildcards):
-    """The ASF of the experiment's first clip: the skeleton generated motion is drawn on."""
-    return ancient(cmu_file(SECTIONS[wildcards.experiment]["clips"][0]["asf"]))
+    """The copy of the first clip's ASF the preprocess stage wrote: the skeleton motion is drawn on."""
+    return f"results/{wildcards.experiment}/skeleton.asf"
 
 
 def scenario_outputs(pattern):

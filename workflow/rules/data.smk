@@ -25,11 +25,12 @@ rule preprocess:
     input:
         clip_files,
     output:
-        report(
+        data=report(
             "results/{experiment}/data.h5",
             caption="../report/data.rst",
             category="Artefacts",
         ),
+        skeleton="results/{experiment}/skeleton.asf",
     params:
         section=section_json,
         root=CMU_ROOT,
@@ -41,4 +42,4 @@ rule preprocess:
         "../envs/tdbn.yaml"
     shell:
         "python -m tdbn preprocess --section {params.section:q} --root {params.root:q} "
-        "--output {output:q} > {log:q} 2>&1"
+        "--skeleton {output.skeleton:q} --output {output.data:q} > {log:q} 2>&1"

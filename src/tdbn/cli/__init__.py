@@ -75,7 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
     fetch.add_argument("--sha256", required=True, help="the SHA-256 pinned in the config")
     fetch.set_defaults(func=_run_fetch)
 
-    _add_stage(sub, "preprocess", "CMU clips -> data.h5", ("--root", {"required": True, "help": "CMU root"}))
+    _add_stage(sub, "preprocess", "CMU clips -> data.h5 (+ the ASF copied beside it)",
+               ("--root", {"required": True, "help": "CMU root"}),
+               ("--skeleton", {"help": "where the ASF copy goes (default skeleton.asf beside --output)"}))
     data = ("--data", {"required": True, "help": "data.h5"})
     rbm = ("--rbm", {"required": True, "help": "rbm.h5"})
     hidden = ("--hidden", {"required": True, "help": "hidden.h5"})

@@ -7,17 +7,19 @@ returns the exit status. Errors the user can act on are raised typed
 :class:`~tdbn.motion.cmu.DataSourceError`), for the cli to print as one ``error:`` line.
 
     python -m tdbn export ASF AMC --bvh OUT.bvh [--fps 120]
-    python -m tdbn export --generated G.h5 --data data.h5 --asf ASF [--amc OUT.amc] [--bvh OUT.bvh]
+    python -m tdbn export --generated G.h5 --data data.h5 [--asf ASF] [--amc OUT.amc] [--bvh OUT.bvh]
                           [--run 0] [ROOT]
     python -m tdbn animate ASF AMC -o OUT.gif [--fps 120] [--stride 3]
-    python -m tdbn animate --generated G.h5 --data data.h5 --asf ASF -o OUT.gif [--stride 1]
+    python -m tdbn animate --generated G.h5 --data data.h5 [--asf ASF] -o OUT.gif [--stride 1]
                            [--max-frames N] [--max-panels 9] [ROOT]
 
 Generated motion carries no root; ROOT says where to hold it (see :mod:`tdbn.motion.export`):
 ``--section JSON --root CMU_ROOT`` (the pipeline's way: the mean pelvis height and tilt
 of the experiment's exact training frames), or ``--root-height H [--root-rotation RX
-RY RZ]``, or neither: the AMC files recorded as inputs of ``data.h5``, every frame at
-the model rate (whole files, not the config's crops).
+RY RZ]``, or neither: the held root ``data.h5`` records (attribute ``root_pose``, the
+same as the pipeline's way), else the AMC files recorded as its inputs, every frame at
+the model rate (whole files, not the config's crops). Without ``--asf`` the skeleton is
+the copy ``data.h5`` names (``results/<experiment>/skeleton.asf``).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ def _add_sources(p: argparse.ArgumentParser) -> None:
     p.add_argument("source", nargs="*", metavar="ASF AMC", help="convert this ASF/AMC motion (no --generated)")
     p.add_argument("--generated", help="results/<exp>/generated/<scenario>.h5")
     p.add_argument("--data", help="results/<exp>/data.h5 (channels, fps, clip names)")
-    p.add_argument("--asf", help="the experiment's ASF skeleton (with --generated)")
+    p.add_argument("--asf", help="the experiment's ASF skeleton (with --generated; default the copy data.h5 names)")
     p.add_argument("--fps", type=float, default=120.0, help="frame rate of a converted AMC (default 120)")
     root = p.add_argument_group("root of generated motion (held still; see tdbn.motion.export)")
     root.add_argument("--section", type=section_argument, help="the experiment's config section (JSON): its clips")
@@ -115,10 +117,14 @@ def _load(args) -> _Loaded:
     if args.generated:
         if args.source:
             _error(args, "give either ASF AMC or --generated, not both")
-        if not args.data or not args.asf:
-            _error(args, "--generated needs --data and --asf")
+        if not args.data:
+            _error(args, "--generated needs --data")
         generated = read_artifact(args.generated, "generated")
         data = read_artifact(args.data, "data")
+        if not args.asf:  # the copy the preprocess stage wrote beside data.h5
+            from tdbn.models.trained import skeleton_path
+
+            args.asf = skeleton_path(data)
         skeleton = read_asf(args.asf)
         loaded.skeleton, loaded.asf = skeleton, Path(args.asf)
         loaded.channels = [str(c) for c in data["channels"]]
@@ -178,6 +184,10 @@ def _root_for_generated(args, skeleton, data) -> RootPose:
             raise ArtifactError("--section has no clips to take the root height from")
         root = cmu.resolve_root(str(args.section.get("cmu_root", "data/cmu")), args.root)
         return root_pose_from_clips(root, clips, fps=args.section.get("fps", fps), source_fps=source_fps)
+    if "root_pose" in data.attrs:  # recorded by the preprocess stage over the exact training frames
+        from tdbn.models.trained import recorded_root_pose
+
+        return recorded_root_pose(data)
     try:
         inputs = json.loads(data.attrs.get("inputs", "{}"))
     except json.JSONDecodeError:

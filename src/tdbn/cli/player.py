@@ -5,7 +5,7 @@
 
     python -m tdbn play --experiment three_motions [--results results] [--port 8765]
                         [--host 127.0.0.1] [--configfile config.yaml [OVERLAY ...]]
-                        [--cmu-root DIR] [--mode mean_field|stochastic] [--seed N]
+                        [--mode mean_field|stochastic] [--seed N]
 
 ``--port 0`` picks a free port. The URL is printed on stdout as the line
 ``tdbn play: serving <experiment> at http://HOST:PORT/``; Ctrl-C stops the server.
@@ -30,8 +30,6 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: pick a free one)")
     p.add_argument("--configfile", nargs="+", metavar="YAML",
                    help="config and overlays, as given to snakemake (default ./config.yaml, else the repository's)")
-    p.add_argument("--cmu-root", help="CMU root for the skeleton and the held root (default $TDBN_CMU_ROOT, "
-                   "else the config's cmu_root)")
     p.add_argument("--mode", choices=("mean_field", "stochastic"), help="generation mode (default the config's)")
     p.add_argument("--seed", type=int, help="seed of stochastic mode (default the config's)")
     p.add_argument("--max-sessions", type=int, default=8, help="pages served at once (default 8)")
@@ -60,7 +58,7 @@ def run_play(args: argparse.Namespace) -> int:
         check_loopback(args.host)  # refuse before loading anything
         if not 0 <= args.port <= 65535:
             raise PlayerError(f"--port {args.port}: give 0..65535")
-        model = PlayerModel.load(args.experiment, args.results, args.configfile, cmu_root=args.cmu_root,
+        model = PlayerModel.load(args.experiment, args.results, args.configfile,
                                  mode=args.mode, seed=args.seed)
         server = PlayerServer(model, args.host, args.port, max_sessions=args.max_sessions, verbose=args.verbose)
     except PlayerError as exc:

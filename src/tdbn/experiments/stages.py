@@ -26,18 +26,44 @@ from tdbn.models.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_m
 from tdbn.experiments.scenarios import compile_scenario, initial_past, scenario_seed
 
 
+# The ASF copy the preprocess stage writes beside data.h5 (the Snakefile names the same file).
+SKELETON_NAME = "skeleton.asf"
+
+
 def log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def preprocess(section: dict[str, Any], root: str | Path, output: str | Path) -> Path:
-    """CMU clips -> ``data.h5``."""
+def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
+               skeleton: str | Path | None = None) -> Path:
+    """CMU clips -> ``data.h5``, and the first clip's ASF copied to ``skeleton`` (default beside it).
+
+    ``data.h5`` names the copy and records the held root pose (attributes ``skeleton``,
+    ``skeleton_sha256``, ``root_pose``), so that a trained experiment is read without the CMU files.
+    """
+    import os
+    import shutil
+
+    from tdbn.motion import cmu
+    from tdbn.motion.export import root_pose_from_clips
+
     data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"])
     log(f"{section['experiment']}: {len(data.angles)} frames at {data.fps:g} fps from "
         f"{len(data.clip_names)} clips ({', '.join(data.clip_names)}), {len(data.channels)} channels")
+    pose = root_pose_from_clips(root, section["clips"], fps=data.fps, source_fps=data.source_fps)
+    output = Path(output)
+    skeleton = output.with_name(SKELETON_NAME) if skeleton is None else Path(skeleton)
+    first = section["clips"][0]
+    asf = cmu.require(Path(root), first["asf"], first.get("asf_sha256"))  # read and checked above
+    with atomic_output(skeleton) as tmp:
+        shutil.copyfile(asf, tmp)
+    log(f"{section['experiment']}: skeleton {asf} copied to {skeleton}; {pose.describe()}")
     return artifacts.write_artifact(
         output, "data", data.datasets(), section=section, inputs=data.inputs,
-        attrs={"fps": data.fps, "source_fps": data.source_fps},
+        attrs={"fps": data.fps, "source_fps": data.source_fps,
+               "skeleton": os.path.relpath(skeleton, output.parent),
+               "skeleton_sha256": artifacts.sha256_file(skeleton),
+               "root_pose": {"height": pose.height, "rotation": list(pose.rotation)}},
     )
 
 
@@ -230,7 +256,7 @@ def sweep_table(metrics_dirs: list[str | Path], output: str | Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Dispatch ``python -m tdbn <stage>``."""
     if args.stage == "preprocess":
-        preprocess(args.section, args.root, args.output)
+        preprocess(args.section, args.root, args.output, args.skeleton)
     elif args.stage == "train-rbm":
         train_rbm(args.section, args.data, args.output)
     elif args.stage == "encode":

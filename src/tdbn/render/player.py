@@ -189,25 +189,17 @@ class PlayerModel:
     # ------------------------------------------------------------------ loading
     @classmethod
     def load(cls, experiment: str, results: str | Path = "results", config_files=None,
-             cmu_root: str | None = None, mode: str | None = None, seed: int | None = None) -> PlayerModel:
-        """Read ``<results>/<experiment>/{data,hidden,rbm,crbm}.h5``, the config and the ASF skeleton."""
-        from tdbn import artifacts
-        from tdbn.motion import cmu
-        from tdbn.motion.acclaim import read_asf
+             mode: str | None = None, seed: int | None = None) -> PlayerModel:
+        """Read ``<results>/<experiment>/`` (artefacts and the skeleton copied there) and the config."""
         from tdbn.experiments.config import config_sha256
-        from tdbn.motion.export import held_root, root_pose_from_clips
-        from tdbn.models.trained import load_crbm, load_rbm
+        from tdbn.motion.export import held_root
+        from tdbn.models.trained import experiment_paths, load_experiment
 
-        config, section = load_section(experiment, config_files)
+        _, section = load_section(experiment, config_files)
         base = Path(results) / experiment
-        paths = {name: base / f"{name}.h5" for name in ("data", "hidden", "rbm", "crbm")}
-        missing = [str(p) for p in paths.values() if not p.is_file()]
-        if missing:
-            raise PlayerError(f"{', '.join(missing)}: missing; train the model first: "
-                              f"snakemake --cores 2 {base}/crbm.h5")
-        data = artifacts.read_artifact(paths["data"], "data")
-        hidden = artifacts.read_artifact(paths["hidden"], "hidden")["hidden"]
-        rbm, crbm = load_rbm(paths["rbm"]), load_crbm(paths["crbm"])
+        paths = experiment_paths(base)
+        trained = load_experiment(base)
+        data, hidden, rbm, crbm, skeleton = trained.data, trained.hidden, trained.rbm, trained.crbm, trained.skeleton
         warnings = []
         if data.attrs.get("config_sha256") != config_sha256(section):
             warnings.append(f"{paths['data']} was made with other settings than experiment {experiment} of "
@@ -221,12 +213,8 @@ class PlayerModel:
         if control["scheme"] != "none" and crbm.weights_.shape[1] != units:
             raise PlayerError(f"{paths['crbm']}: {crbm.weights_.shape[1]} top units, the config's control "
                               f"needs {units}")
-        root = cmu.resolve_root(str(config.get("cmu_root", "data/cmu")), cmu_root)
-        first = section["clips"][0]
-        skeleton = read_asf(cmu.require(root, first["asf"], first.get("asf_sha256")))
         fps = float(data.attrs.get("fps", section["fps"]))
-        pose = root_pose_from_clips(root, section["clips"], fps=fps,
-                                    source_fps=float(data.attrs.get("source_fps", 120.0)))
+        pose = trained.root_pose
         model = cls(
             experiment=experiment, section=section, rbm=rbm, crbm=crbm, hidden=hidden,
             normalized=data["normalized"], clip_index=np.asarray(data["clip_index"]), clip_names=clip_names,

@@ -190,7 +190,8 @@ def test_diverging_training_names_experiment_and_epoch(cmu_root, tmp_path):
     result = snakemake(tmp_path, cmu_root, "results/walk/rbm.h5", overlays=(overlay,), check=False)
     assert result.returncode != 0
     log = (tmp_path / "results/logs/walk/train_rbm.log").read_text()
-    assert "error: experiment walk: RBM diverged at epoch" in log
+    assert "error: experiment walk: rbm.learning_rate = 1000000.0: RBM diverged at epoch" in log
+    assert "lower rbm.learning_rate" in log
     assert "Traceback" not in log
     assert not (tmp_path / "results/walk/rbm.h5").exists()
     assert not list((tmp_path / "results/walk").glob(".*tmp"))

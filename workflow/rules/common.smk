@@ -2,10 +2,17 @@
 
 import json
 import os
+import sys
 
 from tdbn.motion.cmu import file_url, pinned_checksums, resolve_root
 from tdbn.render.figures import figure_names
-from tdbn.experiments.config import canonical_json, control_unit_variants, experiment_section
+from tdbn.experiments.config import (
+    ConfigError,
+    canonical_json,
+    check_config,
+    control_unit_variants,
+    experiment_section,
+)
 
 EXPERIMENTS = list(config["experiments"])
 
@@ -14,6 +21,12 @@ CMU_ROOT = str(
     resolve_root(config["cmu_root"], workflow.config_settings.config.get("cmu_root"))
 )
 CMU_URL = config.get("cmu_url", "http://mocap.cs.cmu.edu")
+
+# Well-typed but impossible settings stop the DAG before any rule runs, in one line.
+try:
+    check_config(config, CMU_ROOT)
+except ConfigError as _error:
+    sys.exit(f"error: {_error}")
 
 SECTIONS = {name: experiment_section(config, name) for name in EXPERIMENTS}
 

@@ -11,8 +11,10 @@ builds the *section* of one experiment that a stage is run with: the global keys
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -117,3 +119,242 @@ def control_unit_variants(section: dict[str, Any]) -> dict[str, dict[str, Any]]:
         variant["scenarios"] = {k: v for k, v in section["scenarios"].items() if k in SWEEP_SCENARIOS}
         variants[variant["experiment"]] = variant
     return variants
+
+
+# --------------------------------------------------------------------------- can it run?
+
+# The frame rate of the CMU AMC files; the model keeps every (SOURCE_FPS / fps)-th frame.
+SOURCE_FPS = 120.0
+# Fewer CRBM training windows than this (2.5 s at 40 fps, about two gait cycles) train,
+# but the stage warns in its log: a model that has seen so little motion says little.
+MIN_TRAINING_WINDOWS = 100
+
+
+def _show(value: Any) -> str:
+    return json.dumps(value) if isinstance(value, (str, list, dict)) or value is None else f"{value!r}"
+
+
+def setting_error(section: dict[str, Any], key: str, value: Any, why: str) -> ConfigError:
+    """The one-line error of a setting that cannot run: ``experiment <e>: <key> = <value>: <why>``."""
+    return ConfigError(f"experiment {section['experiment']}: {key} = {_show(value)}: {why}")
+
+
+def amc_frame_count(path: str | Path) -> int:
+    """Frames of an AMC file: its frame-number lines (a cheap count; the reader checks the rest)."""
+    stat = Path(path).stat()
+    return _frame_count(str(Path(path).resolve()), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=64)
+def _frame_count(path: str, mtime_ns: int, size: int) -> int:  # the file's identity keys the cache
+    with open(path, "rb") as handle:
+        return sum(1 for line in handle if line.strip().isdigit())
+
+
+def clip_frames(section: dict[str, Any], index: int, cmu_root: str | Path | None = None) -> int | None:
+    """Frames of ``clips[index]`` at the model rate, or None while its length is unknown (no stop, no file)."""
+    clip = section["clips"][index]
+    step = int(round(SOURCE_FPS / section["fps"]))
+    start, stop = clip["start"], clip["stop"]
+    if cmu_root is not None and (Path(cmu_root) / clip["amc"]).is_file():
+        total = amc_frame_count(Path(cmu_root) / clip["amc"])
+        if start >= total:
+            raise setting_error(section, f"clips[{index}].start", start,
+                                f"{clip['amc']} has {total} frames: give a start below {total}")
+        if stop is not None and stop > total:
+            raise setting_error(section, f"clips[{index}].stop", stop,
+                                f"{clip['amc']} has {total} frames: give a stop of at most {total}, or null")
+        stop = total if stop is None else stop
+    if stop is None:
+        return None
+    return len(range(start, stop, step))
+
+
+def _check_clips(section: dict[str, Any], cmu_root) -> dict[str, int | None]:
+    fps = section["fps"]
+    step = SOURCE_FPS / fps
+    if step < 1 or abs(step - round(step)) > 1e-9:
+        divisors = ", ".join(f"{SOURCE_FPS / n:g}" for n in (1, 2, 3, 4, 5, 6))
+        raise setting_error(section, "fps", fps, f"the model keeps every n-th frame of the {SOURCE_FPS:g} fps "
+                            f"AMC files, so fps must divide {SOURCE_FPS:g}: give one of {divisors}, ...")
+    order = section["crbm"]["order"]
+    frames: dict[str, int | None] = {}
+    for i, clip in enumerate(section["clips"]):
+        if clip["name"] in frames:
+            raise setting_error(section, f"clips[{i}].name", clip["name"], "two clips have this name: rename one")
+        if clip["stop"] is not None and clip["stop"] <= clip["start"]:
+            raise setting_error(section, f"clips[{i}].stop", clip["stop"],
+                                f"not after start = {clip['start']}: give a stop above the start, or null")
+        n = clip_frames(section, i, cmu_root)
+        if n is not None and n < 2:
+            raise setting_error(section, f"clips[{i}].stop", clip["stop"],
+                                f"clip {clip['name']} keeps {n} frame at {fps:g} fps from start = "
+                                f"{clip['start']}, and a CRBM window needs order + 1 = {order + 1}: "
+                                f"widen start..stop")
+        if n is not None and n <= order:
+            raise setting_error(section, "crbm.order", order,
+                                f"clip {clip['name']} has {n} frames at {fps:g} fps, and a CRBM window needs "
+                                f"order + 1 frames of one clip: give crbm.order <= {n - 1}, or a longer clip")
+        frames[clip["name"]] = n
+    return frames
+
+
+def _check_control(section: dict[str, Any], names: list[str]) -> None:
+    control, units = section["control"], section["crbm"]["hidden"]
+    scheme = control["scheme"]
+    for key in ("levels", "motions"):
+        needed = {"levels": "gait", "motions": "one_hot"}[key]
+        if key in control and scheme != needed:
+            raise setting_error(section, f"control.{key}", control[key],
+                                f"used only by control scheme {needed}, not {scheme}: remove it or set "
+                                f"control.scheme: {needed}")
+    if scheme == "gait":
+        levels = control.get("levels", {})
+        missing = [n for n in names if n not in levels]
+        if missing:
+            raise setting_error(section, "control.levels", levels,
+                                f"the gait scheme clamps a level per clip: add {', '.join(missing)}")
+        unknown = [n for n in levels if n not in names]
+        if unknown:
+            raise setting_error(section, "control.levels", levels,
+                                f"{', '.join(unknown)} is not a clip (clips: {', '.join(names)})")
+    if scheme == "one_hot":
+        motions = control.get("motions", [])
+        missing = [n for n in names if n not in motions]
+        unknown = [m for m in motions if m not in names]
+        if missing or unknown or len(set(motions)) != len(motions):
+            raise setting_error(section, "control.motions", motions,
+                                f"list every clip exactly once (clips: {', '.join(names)})")
+        for key, value in [("crbm.hidden", units)] + [
+                (f"sweeps.control_units[{i}]", k) for i, k in enumerate(section.get("sweeps", {}).get("control_units", []))]:
+            if value % len(motions):
+                raise setting_error(section, key, value, f"one_hot splits the control units into "
+                                    f"{len(motions)} equal blocks: give a multiple of {len(motions)}")
+
+
+def _check_scenarios(section: dict[str, Any], frames: dict[str, int | None]) -> None:
+    names, fps, order = list(frames), section["fps"], section["crbm"]["order"]
+    scheme = section["control"]["scheme"]
+    for name, spec in section["scenarios"].items():
+        key = f"scenarios.{name}"
+        starts = [(f"{key}.start", spec.get("start", names[0]))] + [
+            (f"{key}.sweep.starts[{i}]", s) for i, s in enumerate(spec.get("sweep", {}).get("starts", []))]
+        for start_key, start in starts:
+            if start not in frames:
+                raise setting_error(section, start_key, start, f"not a clip of the experiment: give one of "
+                                    f"{', '.join(names)}")
+            known = frames[start]
+            first = spec.get("start_frame", 0)
+            if known is not None and first + order > known:
+                raise setting_error(section, f"{key}.start_frame", first,
+                                    f"clip {start} has {known} frames and a run starts from the {order} "
+                                    f"(crbm.order) after start_frame: give at most {known - order}")
+        if "sweep" in spec and "schedule" in spec:
+            raise setting_error(section, f"{key}.schedule", spec["schedule"], "a sweep holds its own levels: "
+                                "remove the schedule or the sweep")
+        if "sweep" in spec and scheme != "gait":
+            raise setting_error(section, f"{key}.sweep", spec["sweep"], f"a sweep of g needs control.scheme: "
+                                f"gait, not {scheme}: remove the sweep")
+        if "schedule" in spec:
+            if scheme == "none":
+                raise setting_error(section, f"{key}.schedule", spec["schedule"],
+                                    "the experiment has no control (scheme none) to schedule: remove it")
+            for i, segment in enumerate(spec["schedule"]):
+                seg = f"{key}.schedule[{i}]"
+                kinds = [k for k in ("hold", "ramp", "level") if k in segment]
+                if len(kinds) != 1:
+                    raise setting_error(section, seg, segment, "give exactly one of hold, ramp, level")
+                if kinds[0] == "level" and scheme != "gait":
+                    raise setting_error(section, f"{seg}.level", segment["level"], f"an explicit level of g "
+                                        f"needs control.scheme: gait, not {scheme}: hold a motion instead")
+                if kinds[0] != "level" and segment[kinds[0]] not in frames:
+                    raise setting_error(section, f"{seg}.{kinds[0]}", segment[kinds[0]],
+                                        f"not a clip of the experiment: give one of {', '.join(names)}")
+                if int(round(segment["seconds"] * fps)) < 1:
+                    raise setting_error(section, f"{seg}.seconds", segment["seconds"],
+                                        f"less than one frame at {fps:g} fps: give at least {1 / fps:g}")
+            total = sum(int(round(s["seconds"] * fps)) for s in spec["schedule"])
+            if "seconds" in spec and int(round(spec["seconds"] * fps)) != total:
+                raise setting_error(section, f"{key}.seconds", spec["seconds"],
+                                    f"the schedule lasts {total / fps:g} s: remove seconds or make them agree")
+            n_frames = total
+        elif "seconds" not in spec:
+            raise setting_error(section, key, spec, "give seconds (or a schedule) for how long it runs")
+        else:
+            n_frames = int(round(spec["seconds"] * fps))
+            if n_frames < 1:
+                raise setting_error(section, f"{key}.seconds", spec["seconds"],
+                                    f"less than one frame at {fps:g} fps: give at least {1 / fps:g}")
+        if "replay" in spec:
+            replay = spec["replay"]
+            if replay["from_frame"] >= n_frames:
+                raise setting_error(section, f"{key}.replay.from_frame", replay["from_frame"],
+                                    f"the scenario has {n_frames} frames: give a smaller from_frame")
+            if replay["delay_cycles"] < 0:
+                raise setting_error(section, f"{key}.replay.delay_cycles", replay["delay_cycles"],
+                                    "a replay repeats the past: give a delay of 0 cycles or more")
+            if "sweep" in spec:
+                raise setting_error(section, f"{key}.replay", replay, "a replay runs on one schedule, not on a "
+                                    "sweep: remove one of them")
+
+
+# The settings every stage reads from the merged section (defaults overlaid by the experiment).
+REQUIRED_SETTINGS = {
+    "rbm": ("hidden_per_part", "learning_rate", "momentum", "weight_decay", "batch_size", "epochs", "cd_k"),
+    "crbm": ("order", "hidden", "learning_rate", "momentum", "weight_decay", "batch_size", "epochs", "cd_k"),
+    "generate": ("mode", "gibbs_iterations"),
+}
+
+
+def _numbers(value: Any, key: str):
+    """(key, number) of every float below ``value``, keys as the messages name them."""
+    if isinstance(value, dict):
+        for name, item in value.items():
+            yield from _numbers(item, f"{key}.{name}" if key else str(name))
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            yield from _numbers(item, f"{key}[{i}]")
+    elif isinstance(value, float):
+        yield key, value
+
+
+def _check_settings(section: dict[str, Any]) -> None:
+    for part, names in REQUIRED_SETTINGS.items():
+        for name in names:
+            if name not in section[part]:
+                raise setting_error(section, f"{part}.{name}", None, f"not set: give it in "
+                                    f"defaults.{part} or experiments.{section['experiment']}.{part}")
+    for key, number in _numbers(section, ""):
+        if not math.isfinite(number):
+            raise setting_error(section, key, number, "not a finite number: give a finite value")
+    seed = section["seed"]
+    if not isinstance(seed, int) or seed < 0:
+        raise setting_error(section, "seed", seed, "seeds are integers >= 0")
+
+
+def check_section(section: dict[str, Any], cmu_root: str | Path | None = None) -> None:
+    """Raise :class:`ConfigError` (one line naming the key) if a schema-valid section cannot run.
+
+    Checked without training: fps divides the AMC rate, each clip's start < stop and
+    (when its length is known: a ``stop``, or the AMC file under ``cmu_root``) its
+    frames against ``crbm.order``, the clip names the control and the scenarios use,
+    the control scheme against the control settings and the control units, each
+    scenario's length, start frame and replay, the seed, every hyperparameter set and
+    every number finite. What only training shows
+    (a diverging run) the stage reports in the same form.
+    """
+    _check_settings(section)
+    frames = _check_clips(section, cmu_root)
+    _check_control(section, list(frames))
+    _check_scenarios(section, frames)
+
+
+def check_config(config: dict[str, Any], cmu_root: str | Path | None = None) -> dict[str, dict[str, Any]]:
+    """Every experiment's section (sweep variants included), each checked by :func:`check_section`."""
+    sections = {}
+    for name in config["experiments"]:
+        section = experiment_section(config, name)
+        check_section(section, cmu_root)
+        sections[name] = section
+        sections.update(control_unit_variants(section))
+    return sections

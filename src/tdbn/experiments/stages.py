@@ -17,13 +17,14 @@ import numpy as np
 
 from tdbn.measures import analysis
 from tdbn import artifacts
-from tdbn.models.crbm import ConditionalRBM
-from tdbn.motion.dataset import PARTS, build_dataset
+from tdbn.experiments.config import MIN_TRAINING_WINDOWS, check_section, setting_error
+from tdbn.models.crbm import ConditionalRBM, training_windows
+from tdbn.motion.dataset import PARTS, DatasetError, build_dataset
 from tdbn.files import atomic_directory, atomic_output
 from tdbn.models.generator import Generator
 from tdbn.models.trained import load_crbm, load_rbm
 from tdbn.models.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask
-from tdbn.experiments.scenarios import compile_scenario, initial_past, scenario_seed
+from tdbn.experiments.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed
 
 
 # The ASF copy the preprocess stage writes beside data.h5 (the Snakefile names the same file).
@@ -47,6 +48,7 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
     from tdbn.motion import cmu
     from tdbn.motion.export import root_pose_from_clips
 
+    _clip_files(section, root)
     data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"])
     log(f"{section['experiment']}: {len(data.angles)} frames at {data.fps:g} fps from "
         f"{len(data.clip_names)} clips ({', '.join(data.clip_names)}), {len(data.channels)} channels")
@@ -68,12 +70,26 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
 
 
 @contextlib.contextmanager
-def _naming(section: dict[str, Any]):
-    """Say which experiment a diverging training run belongs to."""
+def _naming(section: dict[str, Any], part: str):
+    """A diverging training run as one line naming the learning rate to lower (``part``: rbm or crbm)."""
     try:
         yield
     except TrainingDivergedError as exc:
-        raise TrainingDivergedError(f"experiment {section['experiment']}: {exc}") from exc
+        rate = section[part]["learning_rate"]
+        raise setting_error(section, f"{part}.learning_rate", rate,
+                            f"{exc}: lower {part}.learning_rate (e.g. to {rate / 10:g})") from exc
+
+
+def _clip_files(section: dict[str, Any], root: str | Path) -> None:
+    """Every clip's ASF and AMC present and matching its pin, else one line naming the clip's key."""
+    from tdbn.motion import cmu
+
+    for i, clip in enumerate(section["clips"]):
+        for key, pin in (("asf", "asf_sha256"), ("amc", "sha256")):
+            try:
+                cmu.require(Path(root), clip[key], clip.get(pin))
+            except cmu.DataSourceError as exc:
+                raise setting_error(section, f"clips[{i}].{key}", clip[key], str(exc)) from exc
 
 
 def stage_seed(section: dict[str, Any], stage: str) -> int:
@@ -101,7 +117,7 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
         n_hidden=mask.shape[1], mask=mask, random_state=stage_seed(section, "rbm"), verbose=True,
         **_training_params(spec),
     )
-    with _naming(section):
+    with _naming(section, "rbm"):
         model.fit(data["normalized"])
     log(f"{section['experiment']}: RBM {mask.shape[0]}x{mask.shape[1]}, {int(mask.sum())} edges, "
         f"final reconstruction error {model.reconstruction_error_[-1]:.4f}")
@@ -135,7 +151,12 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
         n_hidden=spec["hidden"], order=spec["order"], random_state=stage_seed(section, "crbm"), verbose=True,
         **_training_params(spec),
     )
-    with _naming(section):
+    windows = training_windows(data["clip_index"], spec["order"]).size
+    if windows < MIN_TRAINING_WINDOWS:
+        log(f"warning: experiment {section['experiment']}: crbm.order = {spec['order']}: the clips give "
+            f"{windows} training windows, fewer than {MIN_TRAINING_WINDOWS}: the model sees little motion; "
+            f"use longer clips (or a lower crbm.order)")
+    with _naming(section, "crbm"):
         model.fit(hidden, data["clip_index"], control)
     log(f"{section['experiment']}: CRBM order {spec['order']}, {spec['hidden']} top units "
         f"({'clamped control' if control is not None else 'free'}), final reconstruction error "
@@ -157,11 +178,14 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
     data = artifacts.read_artifact(data_path, "data")
     hidden = artifacts.read_artifact(hidden_path, "hidden")["hidden"]
     rbm, crbm = load_rbm(rbm_path), load_crbm(crbm_path)
-    compiled = compile_scenario(scenario, section["scenarios"][scenario], section)
     seeds = scenario_seed(section["seed"], scenario).spawn(2)
     rng_start, rng_run = (np.random.default_rng(s) for s in seeds)
     clip_names = list(data["clip_names"])
-    past = initial_past(hidden, data["clip_index"], clip_names, compiled, crbm.order, rng_start)
+    try:
+        compiled = compile_scenario(scenario, section["scenarios"][scenario], section)
+        past = initial_past(hidden, data["clip_index"], clip_names, compiled, crbm.order, rng_start)
+    except (ScenarioError, DatasetError) as exc:
+        raise setting_error(section, f"scenarios.{scenario}", section["scenarios"][scenario], str(exc)) from exc
     control = None if compiled.control.shape[2] == 0 else np.swapaxes(compiled.control, 0, 1)
 
     def engine() -> Generator:
@@ -254,7 +278,8 @@ def sweep_table(metrics_dirs: list[str | Path], output: str | Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Dispatch ``python -m tdbn <stage>``."""
+    """Dispatch ``python -m tdbn <stage>``, after the checks of the DAG's start (the files' too, with a root)."""
+    check_section(args.section, getattr(args, "root", None))
     if args.stage == "preprocess":
         preprocess(args.section, args.root, args.output, args.skeleton)
     elif args.stage == "train-rbm":

@@ -46,10 +46,14 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
     import shutil
 
     from tdbn.motion import cmu
+    from tdbn.motion.acclaim import AcclaimError
     from tdbn.motion.export import root_pose_from_clips
 
     _clip_files(section, root)
-    data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"])
+    try:
+        data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"])
+    except (AcclaimError, DatasetError) as exc:  # the message names the file and the clip
+        raise setting_error(section, "clips", [c["name"] for c in section["clips"]], str(exc)) from exc
     log(f"{section['experiment']}: {len(data.angles)} frames at {data.fps:g} fps from "
         f"{len(data.clip_names)} clips ({', '.join(data.clip_names)}), {len(data.channels)} channels")
     pose = root_pose_from_clips(root, section["clips"], fps=data.fps, source_fps=data.source_fps)

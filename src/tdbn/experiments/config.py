@@ -332,6 +332,57 @@ def _check_settings(section: dict[str, Any]) -> None:
         raise setting_error(section, "seed", seed, "seeds are integers >= 0")
 
 
+# What the analyses (tdbn.measures.metrics) read of the contract's scenarios, by name:
+# the clips they label with, the least schedule (kinds of the first segments), the
+# least runs and seconds. Another scenario name is generated but not analysed.
+_SWITCH = {"clips": ("walk", "run"), "schedule": ("hold", "hold")}
+_BEND = {"clips": ("walk", "bend", "run"), "schedule": ("hold", "hold", "hold")}
+ANALYSED_SCENARIOS: dict[str, dict[str, Any]] = {
+    "walk_long": {"clips": ("walk",), "seconds": 3.0},  # 2 s to settle, then the cycle
+    "perturbed": {"clips": ("walk",)},
+    "left_leg_shift": {"clips": ("walk",), "replay": True},
+    "walk_to_run": _SWITCH,
+    "run_to_walk": _SWITCH,
+    "transitions_stochastic": {**_SWITCH, "runs": 2},  # the spread of the paths
+    "ramp_up": {"clips": ("walk", "run")},
+    "ramp_down": {"clips": ("walk", "run")},
+    "bifurcation_sweep": {"clips": ("walk", "run"), "sweep": True},
+    "bend_complete": _BEND,
+    "bend_interrupted_mid": _BEND,
+    "bend_interrupted_early": _BEND,
+    "bend_hold": {"clips": ("bend",)},
+}
+
+
+def _check_analysed(section: dict[str, Any], names: list[str]) -> None:
+    for name, spec in section["scenarios"].items():
+        needs = ANALYSED_SCENARIOS.get(name)
+        if needs is None:
+            continue
+        key = f"scenarios.{name}"
+        missing = [clip for clip in needs["clips"] if clip not in names]
+        if missing:
+            raise setting_error(section, key, spec, f"its analysis compares with the clips "
+                                f"{', '.join(needs['clips'])}: add clip {', '.join(missing)} or rename the scenario")
+        kinds = needs.get("schedule", ())
+        schedule = spec.get("schedule", [])
+        if len(schedule) < len(kinds) or any(kind not in segment for kind, segment in zip(kinds, schedule)):
+            raise setting_error(section, f"{key}.schedule", schedule, f"its analysis reads a schedule that starts "
+                                f"with {len(kinds)} segments of kind {', '.join(kinds)}: give them")
+        if spec.get("runs", 1) < needs.get("runs", 1):
+            raise setting_error(section, f"{key}.runs", spec.get("runs", 1),
+                                f"its analysis compares runs: give at least {needs['runs']}")
+        if "seconds" in needs and spec.get("seconds", needs["seconds"]) < needs["seconds"]:
+            raise setting_error(section, f"{key}.seconds", spec["seconds"],
+                                f"its analysis needs at least {needs['seconds']:g} s")
+        for part in ("replay", "sweep"):
+            if needs.get(part) and part not in spec:
+                raise setting_error(section, key, spec, f"its analysis reads the {part}: give {key}.{part}")
+        if needs.get("sweep") and not set(needs["clips"]) <= set(spec["sweep"]["starts"]):
+            raise setting_error(section, f"{key}.sweep.starts", spec["sweep"]["starts"],
+                                f"its analysis compares runs started from {' and '.join(needs['clips'])}: list both")
+
+
 def check_section(section: dict[str, Any], cmu_root: str | Path | None = None) -> None:
     """Raise :class:`ConfigError` (one line naming the key) if a schema-valid section cannot run.
 
@@ -339,14 +390,15 @@ def check_section(section: dict[str, Any], cmu_root: str | Path | None = None) -
     (when its length is known: a ``stop``, or the AMC file under ``cmu_root``) its
     frames against ``crbm.order``, the clip names the control and the scenarios use,
     the control scheme against the control settings and the control units, each
-    scenario's length, start frame and replay, the seed, every hyperparameter set and
-    every number finite. What only training shows
+    scenario's length, start frame and replay, what the analyses read of the
+    contract's scenarios, the seed, every hyperparameter set and every number finite. What only training shows
     (a diverging run) the stage reports in the same form.
     """
     _check_settings(section)
     frames = _check_clips(section, cmu_root)
     _check_control(section, list(frames))
     _check_scenarios(section, frames)
+    _check_analysed(section, list(frames))
 
 
 def check_config(config: dict[str, Any], cmu_root: str | Path | None = None) -> dict[str, dict[str, Any]]:

@@ -91,9 +91,14 @@ def _clip_files(section: dict[str, Any], root: str | Path) -> None:
     for i, clip in enumerate(section["clips"]):
         for key, pin in (("asf", "asf_sha256"), ("amc", "sha256")):
             try:
-                cmu.require(Path(root), clip[key], clip.get(pin))
+                path = cmu.require(Path(root), clip[key], None)
             except cmu.DataSourceError as exc:
                 raise setting_error(section, f"clips[{i}].{key}", clip[key], str(exc)) from exc
+            try:
+                if clip.get(pin):
+                    cmu.verify(path, clip[pin])
+            except cmu.DataSourceError as exc:
+                raise setting_error(section, f"clips[{i}].{pin}", clip[pin], str(exc)) from exc
 
 
 def stage_seed(section: dict[str, Any], stage: str) -> int:

@@ -32,8 +32,6 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 REPO = Path(__file__).resolve().parents[1]
 CHECK_LINE = re.compile(r"^experiment \w+: [\w.\[\]]+ = .+: .+$")
 SCHEMA_LINE = re.compile(r"^config key [\w.]+: .+$")
@@ -41,17 +39,10 @@ DELETE = object()  # a mutation that removes the key
 
 
 def smoke_config() -> dict[str, Any]:
-    config = yaml.safe_load((REPO / "config.yaml").read_text(encoding="utf-8"))
-    overlay = yaml.safe_load((REPO / "tests" / "config" / "smoke.yaml").read_text(encoding="utf-8"))
+    """config.yaml with the smoke overlay merged in, as Snakemake merges them."""
+    from tdbn.render.player import load_section
 
-    def merge(base, extra):
-        for key, value in extra.items():
-            if isinstance(value, dict) and isinstance(base.get(key), dict):
-                merge(base[key], value)
-            else:
-                base[key] = value
-
-    merge(config, overlay)
+    config, _ = load_section("walk", [REPO / "config.yaml", REPO / "tests" / "config" / "smoke.yaml"])
     return config
 
 

@@ -649,3 +649,19 @@ def test_export_of_a_trained_experiment_needs_no_cmu_files(tiny, tmp_path, monke
     assert amc.with_suffix(".asf").read_bytes() == (base / "skeleton.asf").read_bytes()
     back = read_amc(amc, read_asf(amc.with_suffix(".asf")))
     np.testing.assert_array_equal(back.root[:, 1], trained.root_pose.height)
+
+
+def test_figures_of_a_trained_experiment_need_no_cmu_files(tiny, tmp_path, monkeypatch):
+    from tdbn.cli import main
+
+    results, configs = tiny
+    base = results / "walk_run"
+    _, section = load_section("walk_run", configs)
+    generated = tmp_path / "walk_to_run.h5"
+    stages.generate(section, "walk_to_run", base / "data.h5", base / "rbm.h5", base / "hidden.h5",
+                    base / "crbm.h5", generated)
+    monkeypatch.delenv("TDBN_CMU_ROOT", raising=False)
+    monkeypatch.chdir(tmp_path)
+    assert main(["figures", "--data", str(base), "--generated", str(generated), "--output",
+                 str(tmp_path / "figures")]) == 0
+    assert (tmp_path / "figures" / "fig5_5.png").stat().st_size > 10_000

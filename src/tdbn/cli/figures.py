@@ -4,7 +4,7 @@
 ``args.func(args)`` runs it and returns the exit status.
 
     python -m tdbn figures --data results/<exp>/data.h5 --generated results/<exp>/generated/*.h5 \\
-        --asf <cmu_root>/subjects/02/02.asf --output results/<exp>/figures
+        [--asf results/<exp>/skeleton.asf] --output results/<exp>/figures
 
 Writes ``fig5_<N>.png`` for every figure whose scenarios are among ``--generated``
 (see :data:`tdbn.render.figures.FIGURES`; :func:`tdbn.render.figures.figure_names` gives the list
@@ -29,7 +29,7 @@ def add_figures(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--data", required=True, help="the experiment's data.h5 (or its results folder)")
     p.add_argument("--generated", nargs="*", default=None,
                    help="generated/<scenario>.h5 files (default: generated/*.h5 beside data.h5)")
-    p.add_argument("--asf", required=True, help="the ASF skeleton the stick figures are drawn on")
+    p.add_argument("--asf", help="the ASF skeleton the stick figures are drawn on (default the copy data.h5 names)")
     p.add_argument("--output", required=True, help="folder of the PNG files")
     p.add_argument("--only", nargs="+", metavar="NAME", help="draw only these figures (e.g. fig5_2)")
     p.set_defaults(func=run_figures)
@@ -39,6 +39,14 @@ def add_figures(subparsers) -> argparse.ArgumentParser:
 def run_figures(args: argparse.Namespace) -> int:
     from tdbn.render.figures import make_figures
 
+    if args.asf is None:  # the copy the preprocess stage wrote beside data.h5
+        from pathlib import Path
+
+        from tdbn.artifacts import read_artifact
+        from tdbn.models.trained import skeleton_path
+
+        data = Path(args.data) / "data.h5" if Path(args.data).is_dir() else Path(args.data)
+        args.asf = skeleton_path(read_artifact(data, "data"))
     for path in make_figures(args.data, args.asf, args.output, generated=args.generated, only=args.only):
         print(path)
     return 0

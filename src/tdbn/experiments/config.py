@@ -153,8 +153,10 @@ def _frame_count(path: str, mtime_ns: int, size: int) -> int:  # the file's iden
 
 def clip_frames(section: dict[str, Any], index: int, cmu_root: str | Path | None = None) -> int | None:
     """Frames of ``clips[index]`` at the model rate, or None while its length is unknown (no stop, no file)."""
+    from tdbn.motion.dataset import frame_step
+
     clip = section["clips"][index]
-    step = int(round(SOURCE_FPS / section["fps"]))
+    step = frame_step(SOURCE_FPS, section["fps"])
     start, stop = clip["start"], clip["stop"]
     if cmu_root is not None and (Path(cmu_root) / clip["amc"]).is_file():
         total = amc_frame_count(Path(cmu_root) / clip["amc"])
@@ -171,12 +173,15 @@ def clip_frames(section: dict[str, Any], index: int, cmu_root: str | Path | None
 
 
 def _check_clips(section: dict[str, Any], cmu_root) -> dict[str, int | None]:
+    from tdbn.motion.dataset import DatasetError, frame_step
+
     fps = section["fps"]
-    step = SOURCE_FPS / fps
-    if step < 1 or abs(step - round(step)) > 1e-9:
+    try:
+        frame_step(SOURCE_FPS, fps)
+    except DatasetError:
         divisors = ", ".join(f"{SOURCE_FPS / n:g}" for n in (1, 2, 3, 4, 5, 6))
         raise setting_error(section, "fps", fps, f"the model keeps every n-th frame of the {SOURCE_FPS:g} fps "
-                            f"AMC files, so fps must divide {SOURCE_FPS:g}: give one of {divisors}, ...")
+                            f"AMC files, so fps must divide {SOURCE_FPS:g}: give one of {divisors}, ...") from None
     order = section["crbm"]["order"]
     frames: dict[str, int | None] = {}
     for i, clip in enumerate(section["clips"]):

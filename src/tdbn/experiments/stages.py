@@ -45,7 +45,6 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
     import os
     import shutil
 
-    from tdbn.motion import cmu
     from tdbn.motion.acclaim import AcclaimError
     from tdbn.motion.export import root_pose_from_clips
 
@@ -59,8 +58,7 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
     pose = root_pose_from_clips(root, section["clips"], fps=data.fps, source_fps=data.source_fps)
     output = Path(output)
     skeleton = output.with_name(SKELETON_NAME) if skeleton is None else Path(skeleton)
-    first = section["clips"][0]
-    asf = cmu.require(Path(root), first["asf"], first.get("asf_sha256"))  # read and checked above
+    asf = Path(root) / section["clips"][0]["asf"]  # present and checked by _clip_files
     with atomic_output(skeleton) as tmp:
         shutil.copyfile(asf, tmp)
     log(f"{section['experiment']}: skeleton {asf} copied to {skeleton}; {pose.describe()}")

@@ -15,7 +15,18 @@ Every file carries the root attributes of the contract (``../shared/DESIGN.md``)
 plus stage-specific attributes (a ``crbm.h5`` of ``model: visible_crbm`` has the root
 attribute ``model`` and the dataset ``past_to_hidden`` (order, 56, K), and no ``rbm.h5``
 or ``hidden.h5`` beside it), and for the cells of a study (``results/studies/...``)
-``study``, ``variant`` and ``overrides`` (JSON of the variant's dotted keys). Arrays are float64 unless the contract says
+``study``, ``variant`` and ``overrides`` (JSON of the variant's dotted keys). ``data.h5``
+also names the skeleton the pipeline copied beside it, so that nothing reading a trained
+experiment needs the CMU files:
+
+=================  =====================================================
+``skeleton``       the ASF copy, relative to data.h5's folder (``skeleton.asf``)
+``skeleton_sha256`` its SHA-256
+``root_pose``      JSON ``{"height": TY, "rotation": [RX, RY, RZ]}``: the held
+                   root of the export convention over the training frames
+=================  =====================================================
+
+(files from an older pipeline lack them). Arrays are float64 unless the contract says
 otherwise; strings are UTF-8. A write goes to a temporary file beside the
 target, is flushed to disk and then renamed over the target, so a stage that
 fails or is killed never leaves a partial artefact at the output path.

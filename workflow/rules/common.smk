@@ -7,7 +7,13 @@ import sys
 
 from tdbn.motion.cmu import file_url, pinned_checksums, resolve_root
 from tdbn.render.figures import figure_names
-from tdbn.experiments.config import ConfigError, canonical_json, control_unit_variants
+from tdbn.experiments.config import (
+    ConfigError,
+    canonical_json,
+    check_config,
+    check_section,
+    control_unit_variants,
+)
 from tdbn.experiments.studies import (
     all_sections,
     artefact_owners,
@@ -26,10 +32,15 @@ CMU_URL = config.get("cmu_url", "http://mocap.cs.cmu.edu")
 
 # Every section the DAG builds: the experiments, each experiment's `sweeps.control_units`
 # as experiments of their own, and every cell (variant x seed x experiment) of every
-# study; a bad study stops the DAG here with one line naming study, variant and key.
+# study. Well-typed but impossible settings, and a bad study, stop the DAG here before
+# any rule runs, in one line naming the experiment (or study, variant) and the key.
 try:
+    check_config(config, CMU_ROOT)
     check_unique_variants(workflow.configfiles)
     SECTIONS = all_sections(config)
+    for _cell, _section in SECTIONS.items():
+        if _cell.startswith("studies/"):
+            check_section(_section, CMU_ROOT)
 except ConfigError as exc:
     sys.exit(f"error: {exc}")
 UNIT_VARIANTS = {name: control_unit_variants(SECTIONS[name]) for name in EXPERIMENTS}
@@ -107,8 +118,8 @@ def generated_files(wildcards):
 
 
 def skeleton_file(wildcards):
-    """The ASF of the experiment's first clip: the skeleton generated motion is drawn on."""
-    return ancient(cmu_file(SECTIONS[wildcards.experiment]["clips"][0]["asf"]))
+    """The copy of the first clip's ASF the preprocess stage wrote: the skeleton motion is drawn on."""
+    return f"results/{wildcards.experiment}/skeleton.asf"
 
 
 def scenario_outputs(pattern):

@@ -20,35 +20,84 @@ import numpy as np
 
 from tdbn import artifacts
 from tdbn.errors import TrainingDivergedError
-from tdbn.motion.dataset import PARTS, build_dataset
+from tdbn.experiments.config import MIN_TRAINING_WINDOWS, check_section, setting_error
+from tdbn.motion.dataset import PARTS, DatasetError, build_dataset
 from tdbn.files import atomic_directory, atomic_output
 from tdbn.models.generator import Generator
 from tdbn.models.trained import load_model, load_rbm
-from tdbn.experiments.scenarios import compile_scenario, initial_past, scenario_seed
+from tdbn.experiments.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed
+
+
+# The ASF copy the preprocess stage writes beside data.h5 (the Snakefile names the same file).
+SKELETON_NAME = "skeleton.asf"
 
 
 def log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def preprocess(section: dict[str, Any], root: str | Path, output: str | Path) -> Path:
-    """CMU clips -> ``data.h5``."""
-    data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"])
+def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
+               skeleton: str | Path | None = None) -> Path:
+    """CMU clips -> ``data.h5``, and the first clip's ASF copied to ``skeleton`` (default beside it).
+
+    ``data.h5`` names the copy and records the held root pose (attributes ``skeleton``,
+    ``skeleton_sha256``, ``root_pose``), so that a trained experiment is read without the CMU files.
+    """
+    import os
+    import shutil
+
+    from tdbn.motion.acclaim import AcclaimError
+    from tdbn.motion.export import root_pose_from_clips
+
+    _clip_files(section, root)
+    try:
+        data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"])
+    except (AcclaimError, DatasetError) as exc:  # the message names the file and the clip
+        raise setting_error(section, "clips", [c["name"] for c in section["clips"]], str(exc)) from exc
     log(f"{section['experiment']}: {len(data.angles)} frames at {data.fps:g} fps from "
         f"{len(data.clip_names)} clips ({', '.join(data.clip_names)}), {len(data.channels)} channels")
+    pose = root_pose_from_clips(root, section["clips"], fps=data.fps, source_fps=data.source_fps)
+    output = Path(output)
+    skeleton = output.with_name(SKELETON_NAME) if skeleton is None else Path(skeleton)
+    asf = Path(root) / section["clips"][0]["asf"]  # present and checked by _clip_files
+    with atomic_output(skeleton) as tmp:
+        shutil.copyfile(asf, tmp)
+    log(f"{section['experiment']}: skeleton {asf} copied to {skeleton}; {pose.describe()}")
     return artifacts.write_artifact(
         output, "data", data.datasets(), section=section, inputs=data.inputs,
-        attrs={"fps": data.fps, "source_fps": data.source_fps},
+        attrs={"fps": data.fps, "source_fps": data.source_fps,
+               "skeleton": os.path.relpath(skeleton, output.parent),
+               "skeleton_sha256": artifacts.sha256_file(skeleton),
+               "root_pose": {"height": pose.height, "rotation": list(pose.rotation)}},
     )
 
 
 @contextlib.contextmanager
-def _naming(section: dict[str, Any]):
-    """Say which experiment a diverging training run belongs to."""
+def _naming(section: dict[str, Any], part: str):
+    """A diverging training run as one line naming the learning rate to lower (``part``: rbm or crbm)."""
     try:
         yield
     except TrainingDivergedError as exc:
-        raise TrainingDivergedError(f"experiment {section['experiment']}: {exc}") from exc
+        rate = section[part]["learning_rate"]
+        raise setting_error(section, f"{part}.learning_rate", rate,
+                            f"{exc}: lower {part}.learning_rate (e.g. to {rate / 10:g})") from exc
+
+
+def _clip_files(section: dict[str, Any], root: str | Path) -> None:
+    """Every clip's ASF and AMC present and matching its pin, else one line naming the clip's key."""
+    from tdbn.motion import cmu
+
+    for i, clip in enumerate(section["clips"]):
+        for key, pin in (("asf", "asf_sha256"), ("amc", "sha256")):
+            try:
+                path = cmu.require(Path(root), clip[key], None)
+            except cmu.DataSourceError as exc:
+                raise setting_error(section, f"clips[{i}].{key}", clip[key], str(exc)) from exc
+            try:
+                if clip.get(pin):
+                    cmu.verify(path, clip[pin])
+            except cmu.DataSourceError as exc:
+                raise setting_error(section, f"clips[{i}].{pin}", clip[pin], str(exc)) from exc
 
 
 def stage_seed(section: dict[str, Any], stage: str) -> int:
@@ -80,7 +129,7 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
         n_hidden=mask.shape[1], mask=mask, random_state=stage_seed(section, "rbm"), verbose=True,
         **_training_params(spec),
     )
-    with _naming(section):
+    with _naming(section, "rbm"):
         model.fit(data["normalized"])
     log(f"{section['experiment']}: RBM {mask.shape[0]}x{mask.shape[1]}, {int(mask.sum())} edges, "
         f"final reconstruction error {model.reconstruction_error_[-1]:.4f}")
@@ -129,7 +178,14 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
         n_hidden=spec["hidden"], order=spec["order"], random_state=stage_seed(section, "crbm"), verbose=True,
         **_training_params(spec),
     )
-    with _naming(section):
+    from tdbn.models.crbm import training_windows
+
+    windows = training_windows(data["clip_index"], spec["order"]).size
+    if windows < MIN_TRAINING_WINDOWS:
+        log(f"warning: experiment {section['experiment']}: crbm.order = {spec['order']}: the clips give "
+            f"{windows} training windows, fewer than {MIN_TRAINING_WINDOWS}: the model sees little motion; "
+            f"use longer clips (or a lower crbm.order)")
+    with _naming(section, "crbm"):
         model.fit(states, data["clip_index"], control)
     log(f"{section['experiment']}: {'visible ' if visible else ''}CRBM order {spec['order']}, {spec['hidden']} "
         f"top units ({'clamped control' if control is not None else 'free'}), final reconstruction error "
@@ -157,12 +213,15 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
     data = artifacts.read_artifact(data_path, "data")
     rbm, crbm = load_model(crbm_path, rbm_path)
     states = data["normalized"] if rbm is None else artifacts.read_artifact(hidden_path, "hidden")["hidden"]
-    compiled = compile_scenario(scenario, section["scenarios"][scenario], section)
     seeds = scenario_seed(section["seed"], scenario).spawn(2)
     rng_start, rng_run = (np.random.default_rng(s) for s in seeds)
     clip_names = list(data["clip_names"])
-    past = initial_past(states, data["clip_index"], clip_names, compiled, crbm.order, rng_start,
-                        clip=rbm is not None)
+    try:
+        compiled = compile_scenario(scenario, section["scenarios"][scenario], section)
+        past = initial_past(states, data["clip_index"], clip_names, compiled, crbm.order, rng_start,
+                            clip=rbm is not None)
+    except (ScenarioError, DatasetError) as exc:
+        raise setting_error(section, f"scenarios.{scenario}", section["scenarios"][scenario], str(exc)) from exc
     control = None if compiled.control.shape[2] == 0 else np.swapaxes(compiled.control, 0, 1)
 
     def engine() -> Generator:
@@ -260,9 +319,10 @@ def sweep_table(metrics_dirs: list[str | Path], output: str | Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Dispatch ``python -m tdbn <stage>``."""
+    """Dispatch ``python -m tdbn <stage>``, after the checks of the DAG's start (the files' too, with a root)."""
+    check_section(args.section, getattr(args, "root", None))
     if args.stage == "preprocess":
-        preprocess(args.section, args.root, args.output)
+        preprocess(args.section, args.root, args.output, args.skeleton)
     elif args.stage == "train-rbm":
         train_rbm(args.section, args.data, args.output)
     elif args.stage == "encode":

@@ -8,11 +8,19 @@ encodes or generates does not import scikit-learn. ``estimator()`` gives the fit
 scikit-learn estimator when one is needed (to train further, ``get_params``, ...).
 A ``crbm.h5`` whose root attribute ``model`` is ``visible_crbm`` holds the baseline CRBM
 on the angles (:class:`tdbn.models.visible_crbm.VisibleCRBM`), which has no RBM below it.
+:func:`load_experiment` reads a whole trained experiment folder, skeleton included (the
+ASF copy the preprocess stage wrote and ``data.h5`` names), so no reader of results
+needs the CMU files: the player, the exports and the fill-in all start from it.
 """
 
 from __future__ import annotations
 
+import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from tdbn import artifacts
 from tdbn.models.conditionals import (
@@ -84,3 +92,100 @@ def load_model(crbm_path: str | Path, rbm_path: str | Path | None = None):
     if rbm_path is None:
         raise artifacts.ArtifactError(f"{crbm_path}: a TDBN's CRBM needs its rbm.h5")
     return load_rbm(rbm_path), temporal
+
+
+@dataclass(frozen=True)
+class TrainedExperiment:
+    """A trained experiment's folder ``results/<experiment>/`` read back: data, model and skeleton.
+
+    ``rbm`` and ``hidden`` are None for the visible CRBM baseline (its state is the
+    angles); ``root_pose`` is the held root the preprocess stage recorded over the
+    training frames.
+    """
+
+    folder: Path
+    data: artifacts.Artifact  # data.h5: channels, normalisation, training frames, fps
+    rbm: TrainedRBM | None
+    crbm: Any  # TrainedCRBM or VisibleCRBM
+    hidden: np.ndarray | None = None  # (T, H) p(h = 1 | v) of every training frame
+    skeleton: Any = None  # tdbn.motion.acclaim.Skeleton
+    skeleton_path: Path | None = None
+    root_pose: Any = None  # tdbn.motion.export.RootPose
+
+    @property
+    def paths(self) -> dict[str, Path]:
+        return experiment_paths(self.folder, tdbn=self.rbm is not None)
+
+    @property
+    def files(self) -> list[Path]:
+        """The artefacts it was read from (the inputs of whatever is made from it)."""
+        return list(self.paths.values())
+
+    @property
+    def channels(self) -> list[str]:
+        return [str(c) for c in self.data["channels"]]
+
+    def normalize(self, angles_deg: np.ndarray) -> np.ndarray:
+        """Degrees -> the model's normalised units (training mean and std of ``data.h5``)."""
+        return (angles_deg - self.data["mean"]) / self.data["std"]
+
+    def denormalize(self, normalized: np.ndarray) -> np.ndarray:
+        return normalized * self.data["std"] + self.data["mean"]
+
+
+def experiment_paths(folder: str | Path, tdbn: bool = True) -> dict[str, Path]:
+    """The artefacts of a trained experiment -> their paths: ``data``, ``hidden``, ``rbm``, ``crbm``
+    (``data`` and ``crbm`` only for the visible CRBM, ``tdbn=False``)."""
+    names = ("data", "hidden", "rbm", "crbm") if tdbn else ("data", "crbm")
+    return {name: Path(folder) / f"{name}.h5" for name in names}
+
+
+def _rerun_preprocess(data: artifacts.Artifact) -> str:
+    return f"rerun its preprocess stage: snakemake --cores 2 --forcerun preprocess {data.path}"
+
+
+def skeleton_path(data: artifacts.Artifact) -> Path:
+    """The ASF copy ``data.h5`` names (attribute ``skeleton``), checked against its recorded SHA-256."""
+    name = data.attrs.get("skeleton")
+    if not name:
+        raise artifacts.ArtifactError(f"{data.path}: names no skeleton (made by an older pipeline); "
+                                      + _rerun_preprocess(data))
+    path = Path(data.path).parent / str(name)
+    if not path.is_file():
+        raise artifacts.ArtifactError(f"{path}: missing, but {data.path} names it as its skeleton; "
+                                      + _rerun_preprocess(data))
+    if artifacts.sha256_file(path) != data.attrs.get("skeleton_sha256"):
+        raise artifacts.ArtifactError(f"{path}: its SHA-256 is not the one {data.path} records; "
+                                      + _rerun_preprocess(data))
+    return path
+
+
+def recorded_root_pose(data: artifacts.Artifact):
+    """The held root ``data.h5`` records (attribute ``root_pose``)."""
+    from tdbn.motion.export import RootPose
+
+    if "root_pose" not in data.attrs:
+        raise artifacts.ArtifactError(f"{data.path}: records no root pose (made by an older pipeline); "
+                                      + _rerun_preprocess(data))
+    pose = json.loads(data.attrs["root_pose"])
+    return RootPose(float(pose["height"]), tuple(float(r) for r in pose["rotation"]), str(data.path))
+
+
+def load_experiment(folder: str | Path) -> TrainedExperiment:
+    """Read ``<folder>/{data,hidden,rbm,crbm}.h5`` and the skeleton the pipeline copied beside them."""
+    from tdbn.motion.acclaim import read_asf
+
+    folder = Path(folder)
+    paths = experiment_paths(folder, tdbn=not (folder / "crbm.h5").is_file() or (folder / "rbm.h5").is_file())
+    missing = [str(p) for p in paths.values() if not p.is_file()]
+    if missing:
+        raise artifacts.ArtifactError(f"{', '.join(missing)}: missing; train the model first: "
+                                      f"snakemake --cores 2 {paths['crbm']}")
+    data = artifacts.read_artifact(paths["data"], "data")
+    rbm, crbm = load_model(paths["crbm"], paths.get("rbm"))
+    skeleton = skeleton_path(data)
+    return TrainedExperiment(
+        folder=folder, data=data, rbm=rbm, crbm=crbm,
+        hidden=None if rbm is None else artifacts.read_artifact(paths["hidden"], "hidden")["hidden"],
+        skeleton=read_asf(skeleton), skeleton_path=skeleton, root_pose=recorded_root_pose(data),
+    )

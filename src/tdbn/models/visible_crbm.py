@@ -10,13 +10,11 @@ to it, exactly as the TDBN's CRBM clamps its top layer.
 from __future__ import annotations
 
 import sys
-from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator
-from sklearn.utils.validation import validate_data
 
-from tdbn.models.crbm import training_windows
+from tdbn.models.crbm import validate_sequences
 from tdbn.models.rbm import TrainingDivergedError, check_fitted, logistic_
 
 __all__ = ["VisibleCRBM"]
@@ -144,29 +142,9 @@ class VisibleCRBM(BaseEstimator):
 
     # --------------------------------------------------------------------- training
     def _validate(self, visible, sequence_index, control):
-        V = validate_data(self, visible, dtype=np.float64, ensure_min_samples=2)
-        seq = np.asarray(sequence_index)
-        if seq.shape != (V.shape[0],):
-            raise ValueError(f"sequence_index must have shape ({V.shape[0]},), got {seq.shape}")
-        for name in ("n_hidden", "order", "batch_size", "n_epochs", "cd_k"):
-            value = getattr(self, name)
-            least = 0 if name == "n_epochs" else 1
-            if not isinstance(value, Integral) or value < least:
-                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
-        for name in ("learning_rate", "momentum", "weight_decay", "max_error"):
-            if not isinstance(getattr(self, name), Real):
-                raise ValueError(f"{name} must be a real number")
-        if control is not None:
-            control = np.asarray(control, dtype=np.float64)
-            if control.shape != (V.shape[0], self.n_hidden):
-                raise ValueError(f"control must have shape (T, n_hidden) = {(V.shape[0], self.n_hidden)}, "
-                                 f"got {control.shape}")
-        windows = training_windows(seq, self.order)
-        if windows.size == 0:
-            raise ValueError("no training window: every sequence is shorter than order + 1")
-        return V, windows, control
+        return validate_sequences(self, visible, sequence_index, control)
 
-    def fit(self, visible, sequence_index, control=None):
+    def fit(self, visible, sequence_index=None, control=None):
         """Train on the windows of ``visible`` (T, D) with clip labels ``sequence_index`` (T,).
 
         ``control`` (T, K) clamps the hidden units to the given values; ``None`` leaves them free.

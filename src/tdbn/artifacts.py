@@ -69,11 +69,14 @@ CONTRACT: dict[str, dict[str, tuple[int, str]]] = {
         "history/reconstruction_error": (1, "f"),
     },
     "generated": {"hidden": (3, "f"), "angles": (3, "f"), "control": (3, "f")},
+    # `python -m tdbn fill`: the motion with the missing channels filled in (tdbn.experiments.fill)
+    "fill": {"angles": (2, "f"), "observed": (2, "f"), "missing": (1, "b"), "channels": (1, "S")},
 }
 
 STAGE_ATTRS: dict[str, tuple[str, ...]] = {
     "data": ("fps", "source_fps"),
     "generated": ("scenario", "seed", "mode"),
+    "fill": ("from_frame", "method", "part", "fps"),
 }
 
 

@@ -20,6 +20,7 @@ def user_errors() -> tuple[type[BaseException], ...]:
     from tdbn.experiments.config import ConfigError
     from tdbn.motion.dataset import DatasetError
     from tdbn.experiments.scenarios import ScenarioError
+    from tdbn.experiments.fill import FillError
 
     return (AcclaimError, ArtifactError, DataSourceError, ConfigError, DatasetError, ScenarioError,
-            TrainingDivergedError)
+            TrainingDivergedError, FillError)

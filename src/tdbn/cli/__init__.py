@@ -1,7 +1,7 @@
 """``python -m tdbn <command>``: the one command-line entry.
 
 Inspection and conversion commands (``validate``, ``positions``, ``inspect``,
-``export``, ``play``, ``bench``) and one command per pipeline stage, which the
+``export``, ``play``, ``bench``, ``fill``, ``fill-table``) and one command per pipeline stage, which the
 Snakemake rules call with the experiment's config section as JSON
 (``--section``). Errors the user can act on (bad input files, bad config, a
 diverging training run) are printed as one ``error:`` line, exit status 1.
@@ -56,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tdbn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    from tdbn.cli import acclaim, export, figures, player
+    from tdbn.cli import acclaim, export, figures, fill, player
 
     acclaim.add_validate(sub)
     acclaim.add_positions(sub)
@@ -64,6 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_animate(sub)
     figures.add_figures(sub)
     player.add_play(sub)
+    fill.add_fill(sub)
+    fill.add_fill_table(sub)
 
     inspect = sub.add_parser("inspect", help="print an HDF5 file's provenance, groups, datasets and attributes")
     inspect.add_argument("files", nargs="+")

@@ -21,6 +21,8 @@ include: "workflow/rules/generate.smk"
 include: "workflow/rules/analyse.smk"
 include: "workflow/rules/render.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/fill_common.smk"
+include: "workflow/rules/fill.smk"
 
 
 rule all:
@@ -30,4 +32,5 @@ rule all:
         scenario_outputs("results/{experiment}/animations/{scenario}.gif"),
         scenario_outputs("results/{experiment}/export/{scenario}.bvh"),
         expand("results/{experiment}/sweeps/control_units.csv", experiment=SWEPT),
+        fill_in_outputs(),
     default_target: True

@@ -200,3 +200,20 @@ experiments:
         schedule:
           - {hold: walk, seconds: 3}
           - {hold: bend, seconds: 6}
+
+# Filling in missing joints (Taylor, Hinton and Roweis 2006), per trained experiment:
+# another walk of subject 2 with each part missing from `from_frame` (model rate) to the
+# end, filled by every method; results/<experiment>/fill/metrics.csv and right_hip.png.
+fill_in:
+  walk:
+    asf: subjects/02/02.asf
+    amc: subjects/02/02_02.amc
+    sha256: 2ece9e0c7791c5c0fef5a951eccfe7e985caeb734667b1d1ea089cfedffd8a6e
+    asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
+    from_frame: 40
+    parts: [right_leg, upper_body]
+    methods: [tdbn, nearest, scaled_nearest]
+    # tdbn: alternations per frame; 2 to 20 give the same errors to 3 digits (the top
+    # layer's weights are small), 1 differs in the 4th.
+    iterations: 5
+    mode: mean_field

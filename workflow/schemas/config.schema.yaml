@@ -112,6 +112,28 @@ $defs:
         description: "one_hot: one equal block of units per motion, in this order"
         items: {type: string}
         minItems: 1
+  fill_in:
+    type: object
+    additionalProperties: false
+    required: [asf, amc, sha256, from_frame, parts, methods]
+    description: "a motion of the training skeleton with parts missing, filled in by each method"
+    properties:
+      asf: {type: string}
+      amc: {type: string}
+      sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
+      asf_sha256: {type: string, pattern: "^[0-9a-f]{64}$"}
+      from_frame: {type: integer, minimum: 1, description: "first missing frame, at the model rate"}
+      parts:
+        type: array
+        minItems: 1
+        description: "right_leg, left_leg, upper_body or a comma list of channels"
+        items: {type: string, pattern: "^[A-Za-z0-9_.,]+$"}
+      methods:
+        type: array
+        minItems: 1
+        items: {enum: [tdbn, nearest, scaled_nearest]}
+      iterations: {type: integer, minimum: 1}
+      mode: {enum: [mean_field, gibbs]}
   experiment:
     type: object
     additionalProperties: false
@@ -154,3 +176,7 @@ properties:
     minProperties: 1
     propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_]*$"}
     additionalProperties: {$ref: "#/$defs/experiment"}
+  fill_in:
+    type: object
+    description: "experiment name -> its fill-in test (workflow/rules/fill.smk)"
+    additionalProperties: {$ref: "#/$defs/fill_in"}

@@ -98,14 +98,20 @@ def missing_channels(channels: Sequence[str], spec: str) -> np.ndarray:
 
 def read_motion(asf: str | Path, amc: str | Path, model: TrainedExperiment) -> np.ndarray:
     """(T, D) degrees of an ASF/AMC motion at the model's rate, in the model's channel order."""
-    skeleton = acclaim.read_asf(asf)
+    try:
+        skeleton = acclaim.read_asf(asf)
+    except acclaim.AcclaimError as exc:
+        raise FillError(f"--asf {asf}: {exc}") from exc
     channels = skeleton.channels()
     if channels != model.channels:
         extra = sorted(set(channels) ^ set(model.channels))
         detail = f"differing channels {', '.join(extra[:4])}" if extra else "the same channels in another order"
         raise FillError(f"--asf {asf}: its channels do not match the model's ({len(channels)} against "
                         f"{len(model.channels)}, {detail}); give a skeleton of the training layout")
-    motion = acclaim.read_amc(amc, skeleton)
+    try:
+        motion = acclaim.read_amc(amc, skeleton)
+    except acclaim.AcclaimError as exc:
+        raise FillError(f"--amc {amc}: {exc}") from exc
     angles = motion.angles(channels)
     if motion.angle_unit == "rad":
         angles = np.degrees(angles)

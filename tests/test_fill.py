@@ -116,6 +116,10 @@ def test_gibbs_mode_is_seeded(toy):
     runs = [F.fill(model, observed, missing, 3, "tdbn", {"mode": "gibbs", "seed": s}) for s in (0, 0, 1)]
     assert runs[0].tobytes() == runs[1].tobytes()
     assert not np.array_equal(runs[0], runs[2])
+    # Averaging chains (a Monte Carlo posterior mean) shrinks the spread between seeds.
+    spread = {chains: np.abs(np.subtract(*[F.fill(model, observed, missing, 3, "tdbn", {
+        "mode": "gibbs", "seed": s, "chains": chains})[3:, missing] for s in (0, 1)])).mean() for chains in (1, 64)}
+    assert spread[64] < 0.5 * spread[1]
 
 
 def test_nearest_baselines_copy_the_nearest_training_frame_in_their_units(toy):
@@ -142,7 +146,8 @@ def test_bad_settings_name_the_argument(toy):
     for kwargs, flag in (({"from_frame": 2}, "--from-frame 2"), ({"from_frame": 12}, "--from-frame 12"),
                          ({"method": "magic"}, "--method magic"),
                          ({"settings": {"mode": "annealed"}}, "--mode annealed"),
-                         ({"settings": {"iterations": 0}}, "--iterations 0")):
+                         ({"settings": {"iterations": 0}}, "--iterations 0"),
+                         ({"settings": {"chains": 0}}, "--chains 0")):
         call = {"from_frame": 5, **kwargs}
         with pytest.raises(F.FillError, match=flag):
             F.fill(model, observed, missing, call.pop("from_frame"), **call)

@@ -32,8 +32,8 @@ settings) -> (T - N, M)`` degrees of the ``M`` missing channels):
     ones. The observed parts reach the missing ones through the top layer ``g`` (the
     CRBM's only link between the units of one frame) and through the past. ``mode``
     ``mean_field`` uses probabilities throughout; ``gibbs`` samples ``g``, ``hp`` and
-    ``h`` as binary units (the visibles stay Gaussian means) and fills the frame from
-    the last sample. A control experiment's top layer is left free: the control of an
+    ``h`` as binary units (the visibles stay Gaussian means) in ``chains`` independent
+    chains and fills the frame with their average. A control experiment's top layer is left free: the control of an
     unseen motion is not known, and ``g`` is inferred like any top layer.
 
 ``nearest``
@@ -72,6 +72,7 @@ PART_BONES = {
 }
 
 MODES = ("mean_field", "gibbs")
+DEFAULT_SETTINGS = {"iterations": 5, "mode": "mean_field", "seed": 0, "chains": 1}
 
 
 class FillError(ValueError):
@@ -124,20 +125,26 @@ def read_motion(asf: str | Path, amc: str | Path, model: TrainedExperiment) -> n
 
 def fill_tdbn(model: TrainedExperiment, observed: np.ndarray, missing: np.ndarray, from_frame: int,
               settings: Mapping[str, Any]) -> np.ndarray:
-    """The TDBN's fill-in (see the module docstring); ``settings``: ``iterations``, ``mode``, ``seed``."""
+    """The TDBN's fill-in (see the module docstring).
+
+    ``settings``: ``iterations``, ``mode``, and for ``gibbs`` the ``seed`` and the number of
+    independent ``chains`` whose filled frames are averaged (a Monte Carlo posterior mean).
+    """
     rbm, crbm = model.rbm, model.crbm
-    iterations, mode = int(settings["iterations"]), settings["mode"]
-    rng = np.random.default_rng(settings.get("seed", 0))
+    iterations, gibbs = int(settings["iterations"]), settings["mode"] == "gibbs"
+    chains = int(settings["chains"]) if gibbs else 1
+    rng = np.random.default_rng(settings["seed"])
     order = crbm.autoregressive_.shape[0]
     frames = model.normalize(observed)
-    past = rbm.transform(frames[from_frame - order : from_frame][::-1])[None]  # (1, order, H), t-1 first
+    start = rbm.transform(frames[from_frame - order : from_frame][::-1])  # (order, H), t-1 first
+    past = np.repeat(start[None], chains, axis=0)  # (chains, order, H)
 
     def sample(p):
-        return (rng.random(p.shape) < p).astype(np.float64) if mode == "gibbs" else p
+        return (rng.random(p.shape) < p).astype(np.float64) if gibbs else p
 
     filled = np.empty((len(frames) - from_frame, int(missing.sum())))
     for row, t in enumerate(range(from_frame, len(frames))):
-        frame = frames[t : t + 1].copy()
+        frame = np.repeat(frames[t : t + 1], chains, axis=0)  # (chains, D), observed channels clamped
         dynamic = crbm.dynamic_bias(past)
         hidden = past[:, 0]
         for _ in range(iterations):
@@ -145,7 +152,7 @@ def fill_tdbn(model: TrainedExperiment, observed: np.ndarray, missing: np.ndarra
             predicted = sample(crbm.visible_probability(top, dynamic))
             frame[:, missing] = rbm.decode(predicted)[:, missing]
             hidden = sample(rbm.transform(frame))
-        filled[row] = frame[0, missing]
+        filled[row] = frame[:, missing].mean(axis=0)
         past = np.concatenate([hidden[:, None], past[:, :-1]], axis=1)
     return filled * model.data["std"][missing] + model.data["mean"][missing]
 
@@ -182,13 +189,14 @@ def fill(model: TrainedExperiment, observed: np.ndarray, missing: np.ndarray, fr
 
     Everything else is ``observed``'s own values, bit for bit.
     """
-    settings = {"iterations": 5, "mode": "mean_field", "seed": 0, **(settings or {})}
+    settings = {**DEFAULT_SETTINGS, **(settings or {})}
     if method not in METHODS:
         raise FillError(f"--method {method}: unknown; give one of {', '.join(METHODS)}")
     if settings["mode"] not in MODES:
         raise FillError(f"--mode {settings['mode']}: unknown; give one of {', '.join(MODES)}")
-    if int(settings["iterations"]) < 1:
-        raise FillError(f"--iterations {settings['iterations']}: give at least 1")
+    for name in ("iterations", "chains"):
+        if int(settings[name]) < 1:
+            raise FillError(f"--{name} {settings[name]}: give at least 1")
     order = model.crbm.autoregressive_.shape[0]
     if not order <= from_frame < len(observed):
         raise FillError(f"--from-frame {from_frame}: the motion has {len(observed)} frames at the model rate; "

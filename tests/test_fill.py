@@ -272,3 +272,48 @@ def test_walk_model_fills_02_02_better_than_the_mean_pose_and_the_baselines_on_t
         assert rms["tdbn"] < 0.7 * F.fill_metrics(model, truth, mean_pose, missing, 40)["rms_degrees"], part
         if part == "upper_body":
             assert rms["tdbn"] < min(rms["nearest"], rms["scaled_nearest"]), rms
+
+
+def test_fill_table_and_figure_from_the_command_outputs(walk_model, cmu_root, tmp_path):
+    import pandas as pd
+
+    subject = cmu_root / "subjects" / "02"
+    files = []
+    for part in ("right_leg", "upper_body"):
+        for method in ("tdbn", "nearest"):
+            out = tmp_path / part / f"{method}.h5"
+            assert _fill("--model", str(walk_model), "--asf", str(subject / "02.asf"), "--amc",
+                         str(subject / "02_02.amc"), "--missing", part, "--from-frame", "40", "--method", method,
+                         "-o", str(out)).returncode == 0
+            files.append(str(out))
+    table_args = [sys.executable, "-m", "tdbn", "fill-table", "--model", str(walk_model), "--filled", *files]
+    bad = subprocess.run([*table_args, "--output", str(tmp_path / "bad.csv"), "--figure", str(tmp_path / "bad.png"),
+                          "--figure-bone", "tail"], capture_output=True, text=True)
+    assert bad.returncode == 1 and bad.stderr.strip().startswith("error: --figure-bone tail")
+    assert not (tmp_path / "bad.csv").exists() and not (tmp_path / "bad.png").exists()
+    ok = subprocess.run([*table_args, "--output", str(tmp_path / "metrics.csv"), "--figure",
+                         str(tmp_path / "hip.png")], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    table = pd.read_csv(tmp_path / "metrics.csv")
+    assert list(table.columns) == list(F.TABLE_COLUMNS)
+    assert sorted(zip(table.part, table.method)) == sorted(
+        (p, m) for p in ("right_leg", "upper_body") for m in ("tdbn", "nearest"))
+    assert (table.frames == 60).all() and (table.rms_degrees > 0).all()
+    assert (tmp_path / "hip.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_fill_figure_draws_truth_and_each_method_per_channel():
+    from tdbn.render.fill import fill_figure
+    from tdbn.render.plots import render_png
+
+    t = np.arange(80)
+    truth = np.stack([np.sin(t / 6.0), np.cos(t / 6.0)], axis=1) * 20.0
+    filled = {"tdbn": truth * 0.6, "nearest": truth + 2.0}
+    fig = fill_figure(truth, filled, ["rfemur.rx", "rfemur.ry"], 40, fps=40.0, title="t")
+    axes = fig.axes
+    assert len(axes) == 2 and axes[1].get_ylabel() == "rfemur.ry (degrees)"
+    labels = [line.get_label() for line in axes[0].get_lines()]
+    assert labels[:3] == ["true", "filled: tdbn", "filled: nearest"]
+    np.testing.assert_array_equal(axes[0].get_lines()[1].get_ydata(), truth[40:, 0] * 0.6)
+    again = fill_figure(truth, filled, ["rfemur.rx", "rfemur.ry"], 40, fps=40.0, title="t")
+    assert render_png(fig) == render_png(again)

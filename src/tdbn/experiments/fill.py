@@ -33,8 +33,20 @@ settings) -> (T - N, M)`` degrees of the ``M`` missing channels):
     CRBM's only link between the units of one frame) and through the past. ``mode``
     ``mean_field`` uses probabilities throughout; ``gibbs`` samples ``g``, ``hp`` and
     ``h`` as binary units (the visibles stay Gaussian means) in ``chains`` independent
-    chains and fills the frame with their average. A control experiment's top layer is left free: the control of an
-    unseen motion is not known, and ``g`` is inferred like any top layer.
+    chains and fills the frame with their average. A control experiment's top layer is
+    left free: the control of an unseen motion is not known, and ``g`` is inferred like
+    any top layer.
+
+    Why this recursion: the DBN's posterior ``p(h_t | z_o, past)`` is proportional to
+    the CRBM's prior ``p(h_t | past)`` times the RBM's likelihood ``p(z_o | h_t)``, whose
+    Gaussian term ``|W_o h|^2`` couples the hidden units, so it has no closed form. The
+    alternation replaces it by the two conditionals each layer was trained to give:
+    the CRBM's prediction stands in for the unobserved channels, the RBM's recognition
+    pass turns a complete frame into a state. Measured on the walk model and 02_02
+    (``results/walk/fill``): 2 to 20 alternations give the same RMS error to 1e-5 degrees (the top
+    weights are about 0.01, so ``g`` hardly moves), 1 differs in the 4th digit, and the
+    average of 100 Gibbs chains is within 0.1 degrees of mean field (one chain is
+    1.5-2 degrees worse).
 
 ``nearest``
     Each frame's missing channels are copied from the training frame (``data.h5``)
@@ -47,7 +59,7 @@ function of the same signature, clamping ``z_o`` and alternating its own conditi
 
 Metrics (:func:`fill_metrics`, over the missing channels and frames ``N .. T-1``): the
 RMS error in degrees, and the cumulative error ``sum_t mean_m (z_filled - z_true)^2``
-in normalised units (Taylor et al.'s measure).
+in normalised units.
 """
 
 from __future__ import annotations
@@ -58,6 +70,7 @@ from typing import Any
 
 import numpy as np
 
+from tdbn.artifacts import read_artifact
 from tdbn.models.trained import TrainedExperiment
 from tdbn.motion import acclaim
 from tdbn.motion.dataset import LIMB_BONES, frame_step
@@ -226,9 +239,7 @@ TABLE_COLUMNS = ("part", "method", "rms_degrees", "cumulative_error", "frames", 
 
 def fill_table(model: TrainedExperiment, filled_files: Sequence[str | Path]):
     """One row per ``fill`` artefact (its ``observed`` input is the truth): :data:`TABLE_COLUMNS`."""
-    import pandas as pd
-
-    from tdbn.artifacts import read_artifact
+    import pandas as pd  # here: the fill command itself does not need it
 
     rows = []
     for path in filled_files:

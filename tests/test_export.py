@@ -345,8 +345,14 @@ def test_cli_exports_generated_motion(tmp_path, subject2_asf, walk_amc, skeleton
               '"amc": "subjects/02/02_01.amc", "start": 0, "stop": null}]}'
     assert _run(["export", "--generated", str(gen), "--data", str(data), "--asf", str(subject2_asf),
                  "--amc", str(amc), "--section", section, "--root", str(cmu_root)]) == 0
-    walk = read_amc(walk_amc, skeleton)
-    assert read_amc(amc, skeleton).root[0, 1] == pytest.approx(walk.root[::3, 1].mean())
+    walk, back = read_amc(walk_amc, skeleton), read_amc(amc, skeleton)
+    # held facing +z with the training frames' mean tilt, the lowest foot on the ground every frame
+    assert back.root[0, 3] == pytest.approx(walk.root[::3, 3].mean())
+    np.testing.assert_array_equal(back.root[:, [0, 2, 4]], 0.0)
+    names, positions = forward_kinematics(skeleton, back)
+    feet = [j for j, n in enumerate(names) if n in ("lfoot", "ltoes", "rfoot", "rtoes")]
+    np.testing.assert_allclose(positions[:, feet, 1].min(axis=1), 0.0, atol=1e-9)
+    assert np.ptp(back.root[:, 1]) > 0.1  # the height follows the legs
 
 
 def test_cli_errors_are_one_line(tmp_path, subject2_asf, walk_amc, skeleton, capsys):

@@ -13,11 +13,14 @@ returns the exit status. Errors the user can act on are raised typed
     python -m tdbn animate --generated G.h5 --data data.h5 --asf ASF -o OUT.gif [--stride 1]
                            [--max-frames N] [--max-panels 9] [ROOT]
 
-Generated motion carries no root; ROOT says where to hold it (see :mod:`tdbn.motion.export`):
-``--section JSON --root CMU_ROOT`` (the pipeline's way: the mean pelvis height and tilt
-of the experiment's exact training frames), or ``--root-height H [--root-rotation RX
-RY RZ]``, or neither: the AMC files recorded as inputs of ``data.h5``, every frame at
-the model rate (whole files, not the config's crops).
+Generated motion is placed by :func:`tdbn.motion.root.place_root`: the root's own learned
+motion integrated (``root: velocity``), or else held and put on the ground frame by frame
+(the lowest foot joint at y = 0). ROOT says how the held root is tilted (see
+:mod:`tdbn.motion.export`): ``--section JSON --root CMU_ROOT`` (the pipeline's way: the
+mean pelvis tilt of the experiment's exact training frames), or ``--root-height H
+[--root-rotation RX RY RZ]`` (the height is then replaced by ground contact), or neither:
+the AMC files recorded as inputs of ``data.h5``, every frame at the model rate (whole
+files, not the config's crops).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from tdbn.motion.acclaim import read_amc, read_asf
 from tdbn.artifacts import ArtifactError, read_artifact
 from tdbn.experiments.config import section_argument
 from tdbn.motion.export import RootPose, export_amc, export_bvh, root_pose_from_clips, root_pose_from_motions
+from tdbn.motion.root import describe_placement, place_root, split_root_channels
 
 __all__ = ["add_export", "run_export", "add_animate", "run_animate"]
 
@@ -42,10 +46,10 @@ def _add_sources(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", help="results/<exp>/data.h5 (channels, fps, clip names)")
     p.add_argument("--asf", help="the experiment's ASF skeleton (with --generated)")
     p.add_argument("--fps", type=float, default=120.0, help="frame rate of a converted AMC (default 120)")
-    root = p.add_argument_group("root of generated motion (held still; see tdbn.motion.export)")
+    root = p.add_argument_group("root of generated motion (see tdbn.motion.root and tdbn.motion.export)")
     root.add_argument("--section", type=section_argument, help="the experiment's config section (JSON): its clips")
     root.add_argument("--root", help="CMU root holding the section's clips (default $TDBN_CMU_ROOT, the config's)")
-    root.add_argument("--root-height", type=float, help="hold the root at this TY")
+    root.add_argument("--root-height", type=float, help="hold the root at this TY instead of putting the feet on the ground")
     root.add_argument("--root-rotation", type=float, nargs=3, metavar=("RX", "RY", "RZ"),
                       help="with --root-height: the root rotation in degrees (default 0 0 0)")
 
@@ -55,8 +59,8 @@ def add_export(subparsers) -> argparse.ArgumentParser:
         "export",
         help="ASF/AMC or generated motion to BVH, generated motion to AMC (with its ASF beside it)",
         description="Convert an ASF/AMC motion to BVH, or export one run of a generated/<scenario>.h5 "
-        "as AMC (the ASF copied beside it, same name) and/or BVH, the root held at the training "
-        "clips' mean height, facing +z.",
+        "as AMC (the ASF copied beside it, same name) and/or BVH: the root held facing +z with the "
+        "lowest foot on the ground each frame, or integrated from the model's root channels (root: velocity).",
     )
     _add_sources(p)
     p.add_argument("--amc", dest="amc_out", help="AMC file to write (generated motion)")
@@ -123,7 +127,8 @@ def _load(args) -> _Loaded:
         loaded.skeleton, loaded.asf = skeleton, Path(args.asf)
         loaded.channels = [str(c) for c in data["channels"]]
         known = set(skeleton.channels())
-        missing = [c for c in loaded.channels if c not in known]
+        joints, _ = split_root_channels(loaded.channels)
+        missing = [loaded.channels[k] for k in joints if loaded.channels[k] not in known]
         if missing:
             raise ArtifactError(f"{args.data}: channels {', '.join(missing[:4])} are not in the skeleton {args.asf}")
         angles = generated["angles"]
@@ -219,14 +224,15 @@ def run_export(args: argparse.Namespace) -> int:
         print(f"{out}: BVH, {motion.n_frames} frames at {loaded.fps:g} fps, {len(skeleton.bones) + 1} joints")
         return 0
     run = _check_run(args, loaded)
-    angles = loaded.angles[run]
     pose = loaded.root
-    print(f"{args.generated} run {run}: {pose.describe()}")
+    channels, angles, track = place_root(skeleton, loaded.channels, loaded.angles[run], pose,
+                                         hold_height=args.root_height is not None)
+    print(f"{args.generated} run {run}: {describe_placement(skeleton, loaded.channels, track, pose)}")
     if args.amc_out:
-        amc, asf = export_amc(args.amc_out, skeleton, loaded.asf, loaded.channels, angles, pose)
+        amc, asf = export_amc(args.amc_out, skeleton, loaded.asf, channels, angles, track)
         print(f"{amc}: AMC, {len(angles)} frames (skeleton {asf})")
     if args.bvh_out:
-        out = export_bvh(args.bvh_out, skeleton, channels=loaded.channels, angles=angles, root=pose,
+        out = export_bvh(args.bvh_out, skeleton, channels=channels, angles=angles, root=track,
                          frame_time=1.0 / loaded.fps)
         print(f"{out}: BVH, {len(angles)} frames at {loaded.fps:g} fps, {len(skeleton.bones) + 1} joints")
     return 0

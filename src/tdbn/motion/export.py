@@ -2,8 +2,11 @@
 
 Root convention (shared with :mod:`tdbn.render.animation`)
 ---------------------------------------------------
-The model generates the 56 joint angles only, not the root. Exported generated motion
-holds the root still ("on a treadmill"): ``TX = TZ = 0``, ``TY`` = the mean pelvis
+The thesis's model generates the 56 joint angles only, not the root. Exported generated
+motion is placed by :func:`tdbn.motion.root.place_root`, which holds the root
+horizontally still ("on a treadmill") and sets its height each frame so that the lowest
+foot touches the ground (or integrates the root's learned motion, ``root: velocity``).
+The held root here: ``TX = TZ = 0``, ``TY`` = the mean pelvis
 height of the training frames, and the rotation ``RX, RZ`` = the mean of the training
 frames' root ``RX`` and ``RZ`` (the pelvis's mean forward/sideways tilt) with
 ``RY = 0`` (no heading), so the figure faces ``+z``, the direction the ASF rest pose
@@ -174,24 +177,27 @@ def _copy(source: Path, target: Path) -> None:
 
 
 def export_amc(path: str | os.PathLike, skeleton: Skeleton, asf_path: str | os.PathLike, channels: Sequence[str],
-               angles: np.ndarray, root_height: float | RootPose,
+               angles: np.ndarray, root_height: float | RootPose | np.ndarray,
                root_rotation: Sequence[float] = (0.0, 0.0, 0.0), *, copy_asf: bool = True) -> tuple[Path, Path]:
     """Write generated joint angles as ``path`` (an AMC), with the ASF copied beside it.
 
     ``angles`` (T, C) degrees, one column per ``channels`` entry ("bone.dof"); channels
-    not given are 0. The root is held (see the module doc): ``root_height`` is TY (or a
-    :class:`RootPose`, which then gives the rotation too), ``root_rotation`` RX RY RZ.
+    not given are 0. ``root_height`` is a (T, 6) root track in ``root_order`` (as
+    :func:`tdbn.motion.root.place_root` gives), or the root is held (see the module doc):
+    ``root_height`` is TY (or a :class:`RootPose`, which then gives the rotation too),
+    ``root_rotation`` RX RY RZ.
     The ASF ``asf_path`` is copied to ``path`` with suffix ``.asf`` (``copy_asf``
     False: not copied, the header names ``asf_path`` as given). Both files are written
     atomically. Returns ``(amc_path, asf_path_named_in_the_header)``.
     """
     path = Path(path)
-    if isinstance(root_height, RootPose):
-        pose = root_height
-    else:
-        pose = RootPose(float(root_height), tuple(float(v) for v in root_rotation))
     angles = np.asarray(angles, dtype=np.float64)
-    root = held_root(skeleton, angles.shape[0] if angles.ndim == 2 else 0, pose)
+    if isinstance(root_height, np.ndarray):
+        root = root_height
+    else:
+        pose = root_height if isinstance(root_height, RootPose) else RootPose(
+            float(root_height), tuple(float(v) for v in root_rotation))
+        root = held_root(skeleton, angles.shape[0] if angles.ndim == 2 else 0, pose)
     values = values_from_angles(skeleton, list(channels), angles, root)
     if copy_asf:
         asf_target = path.with_suffix(".asf")

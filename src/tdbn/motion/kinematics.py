@@ -30,7 +30,7 @@ import numpy as np
 
 from tdbn.motion.acclaim import ROOT, Motion, Skeleton, values_from_angles
 
-__all__ = ["forward_kinematics", "positions_from_angles", "rotation_matrices", "euler_matrices"]
+__all__ = ["forward_kinematics", "positions_from_angles", "rotation_matrices", "euler_matrices", "root_rotations"]
 
 _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
@@ -70,6 +70,18 @@ def _static_matrix(order: str, angles_deg_3: np.ndarray) -> np.ndarray:
     by_axis = {"x": angles[0], "y": angles[1], "z": angles[2]}
     ordered = np.array([[by_axis[a] for a in order.lower()]])
     return euler_matrices(order.lower(), ordered)[0]
+
+
+def root_rotations(skeleton: Skeleton, root: np.ndarray, *, angle_unit: str = "deg") -> np.ndarray:
+    """(F, 3, 3) world rotation of the root, ``G_root = C_o M_root C_o^-1``, from (F, 6) root values
+    in ``skeleton.root_order`` (RX RY RZ composed in the order they appear, the first applied first)."""
+    root = np.asarray(root, dtype=np.float64)
+    order = skeleton.root_order
+    rot_axes = "".join(ch[1].lower() for ch in order if ch.startswith("R"))
+    rot_cols = [order.index(ch) for ch in order if ch.startswith("R")]
+    to_rad = np.radians if angle_unit == "deg" else np.asarray
+    c_root = _static_matrix(skeleton.root_axis, skeleton.root_orientation)
+    return c_root @ euler_matrices(rot_axes, to_rad(root[:, rot_cols])) @ c_root.T
 
 
 def forward_kinematics(
@@ -119,16 +131,13 @@ def forward_kinematics(
     rotation: dict[str, np.ndarray] = {}
 
     # Root.
-    c_root = _static_matrix(skeleton.root_axis, skeleton.root_orientation)
     if root is None:
+        c_root = _static_matrix(skeleton.root_axis, skeleton.root_orientation)
         rotation[ROOT] = np.broadcast_to(c_root @ c_root.T, (n_frames, 3, 3))
     else:
         root = np.asarray(root, dtype=np.float64)
         order = skeleton.root_order
-        rot_axes = "".join(ch[1].lower() for ch in order if ch.startswith("R"))
-        rot_cols = [order.index(ch) for ch in order if ch.startswith("R")]
-        m_root = euler_matrices(rot_axes, to_rad(root[:, rot_cols]))
-        rotation[ROOT] = c_root @ m_root @ c_root.T
+        rotation[ROOT] = root_rotations(skeleton, root, angle_unit=angle_unit)
         for axis, column in (("TX", 0), ("TY", 1), ("TZ", 2)):
             if axis in order:
                 positions_fj3[:, 0, column] = root[:, order.index(axis)]

@@ -5,10 +5,12 @@
 
 Conventions
 -----------
-* Root: the one of :mod:`tdbn.motion.export` (the AMC/BVH export): the figure is held at
-  ``TX = TZ = 0``, the mean training pelvis height, the mean pelvis tilt and no heading
-  (pass a :class:`~tdbn.motion.export.RootPose`), so it walks in place facing ``+z``. A
-  ``(T, 6)`` root track is drawn as given; None puts the root at the origin.
+* Root: placed as for the AMC/BVH export, by :func:`tdbn.motion.root.place_root`: held at
+  ``TX = TZ = 0`` with the pose's tilt (pass a :class:`~tdbn.motion.export.RootPose`; None:
+  untilted) and no heading, its height set each frame so the lowest foot is on the
+  ground, so it walks in place facing ``+z``; or integrated from the model's root channels
+  (``root: velocity``). A ``(T, 6)`` root track is drawn as given. When the root travels
+  the camera follows it horizontally and marks on the ground line scroll past.
 * Camera: fixed and orthographic, from the figure's right side (``view="side"``):
   ``z`` (forward) to the right, ``y`` up, so walking legs swing left and right in the
   picture; ``view="front"`` draws ``x`` against ``y``. The axis limits come from the
@@ -46,7 +48,8 @@ from PIL import Image, ImageDraw, ImageFont
 
 from tdbn.motion.acclaim import ROOT, Skeleton, values_from_angles
 from tdbn.motion.dataset import limb_side
-from tdbn.motion.export import RootPose, held_root
+from tdbn.motion.export import RootPose
+from tdbn.motion.root import foot_joints, place_root, split_root_channels
 from tdbn.files import atomic_output
 from tdbn.motion.kinematics import forward_kinematics
 
@@ -141,9 +144,8 @@ def bone_classes(skeleton: Skeleton) -> dict[str, int]:
 
 def _positions(skeleton: Skeleton, channels: Sequence[str], angles_tc: np.ndarray,
                root: RootPose | np.ndarray | None) -> tuple[list[str], np.ndarray]:
-    n = angles_tc.shape[0]
     if isinstance(root, RootPose) or root is None:
-        track = held_root(skeleton, n, root if isinstance(root, RootPose) else None)
+        channels, angles_tc, track = place_root(skeleton, channels, angles_tc, root)
     else:
         track = np.asarray(root, dtype=np.float64)
     values = values_from_angles(skeleton, list(channels), angles_tc, track)
@@ -192,8 +194,13 @@ def render_frames(skeleton: Skeleton, channels: Sequence[str], angles: np.ndarra
     index = {name: j for j, name in enumerate(names)}
     horizontal = positions[..., 2] if view == "side" else positions[..., 0]
     vertical = positions[..., 1]
+    # A root that travels (root: velocity): the camera follows it, the ground's marks scroll by.
+    travel = horizontal[..., :1].copy()
+    follow = bool(np.ptp(travel) > 1e-6)
+    if follow:
+        horizontal = horizontal - travel
 
-    feet = [index[b] for b in skeleton.bones if "foot" in b or "toes" in b]
+    feet = foot_joints(skeleton)
     ground = float(vertical[..., feet].min()) if feet else float(vertical.min())
     h_lo, h_hi = float(horizontal.min()), float(horizontal.max())
     v_lo, v_hi = min(float(vertical.min()), ground), float(vertical.max())
@@ -244,11 +251,18 @@ def render_frames(skeleton: Skeleton, channels: Sequence[str], angles: np.ndarra
             draw.text((x0 + panel_size - 4, y0 + 3), f"run {shown[p]}", fill=GROUND, font=font, anchor="ra")
 
     images = []
+    mark_spacing = 0.25 * span_h
     for f, frame in enumerate(frames):
         image = background.copy()
         draw = ImageDraw.Draw(image)
         for p, (x0, y0) in enumerate(offsets):
             u, w = u_all[p, f], w_all[p, f]
+            if follow:
+                first = math.ceil((h_lo + travel[p, f, 0]) / mark_spacing)
+                for k in range(first, first + 5):
+                    mark = x0 + panel_size / 2 + (k * mark_spacing - travel[p, f, 0] - h_mid) * scale
+                    if x0 + pad <= mark <= x0 + panel_size - pad:
+                        draw.line([(mark, y0 + ground_w), (mark, y0 + ground_w + pad)], fill=GROUND, width=1)
             for a, b, cls in segments:
                 draw.line([(u[a], w[a]), (u[b], w[b])], fill=cls, width=line_width)
             if head is not None:

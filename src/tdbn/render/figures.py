@@ -15,10 +15,10 @@ Conventions
   PC 1 is oriented so that running lies on its positive side when both walk and run
   are training clips (figure 5.6: PC 1 rises with g). Generated frames are projected
   from normalised angles (``Experiment.normalized``).
-* Stick figures: forward kinematics of the 56 joint angles on the ASF skeleton with
-  the root at the origin and no root rotation (the model has no root), seen from the
-  figure's right side (forward to the right, up up), each frame lifted so its lowest
-  joint stands on the ground line. Left limbs red, right limbs blue (thesis figure
+* Stick figures: forward kinematics of the 56 joint angles on the ASF skeleton, each
+  frame placed as the exports place it (:mod:`tdbn.motion.root`: untilted, no heading,
+  its lowest foot joint on the ground line), seen from the figure's right side (forward
+  to the right, up up). Left limbs red, right limbs blue (thesis figure
   5.4's colours), trunk and head dark grey.
 * Frames and seconds: frame numbers are those of the generated file, at the data's
   fps; a control switch is the first frame whose ``motion`` differs from frame 0's.
@@ -40,6 +40,7 @@ from tdbn.render import plots
 from tdbn.motion.acclaim import ROOT, Skeleton, read_asf
 from tdbn.motion.dataset import limb_side
 from tdbn.motion.kinematics import positions_from_angles
+from tdbn.motion.root import place_frames
 from tdbn.measures.metrics import Experiment
 
 __all__ = [
@@ -93,19 +94,18 @@ def _rest_positions(skeleton: Skeleton) -> tuple[dict[str, int], np.ndarray]:
 
 
 def side_view(skeleton: Skeleton, channels: Sequence[str], angles_fc: np.ndarray) -> np.ndarray:
-    """(F, J, 2) joints seen from the figure's right side: (forward, up), lowest
-    joint of each frame on 0. Up is root to head, forward the direction of the
-    toes, both in the rest pose; J = 1 + bones as :func:`positions_from_angles`."""
+    """(F, J, 2) joints seen from the figure's right side: (forward, up), each frame
+    placed as the exports are (:func:`tdbn.motion.root.place_frames`, untilted: its lowest
+    foot joint on the ground, up = 0) and the root over 0 forward. Forward is the
+    direction of the toes in the rest pose, flattened onto the ground; J = 1 + bones as
+    :func:`positions_from_angles`."""
     index, rest = _rest_positions(skeleton)
-    up = rest[index["head"]] - rest[index[ROOT]]
-    up /= np.linalg.norm(up)
     toes = sum(rest[index[f"{s}toes"]] - rest[index[f"{s}foot"]] for s in "lr")
-    forward = toes - np.dot(toes, up) * up
-    forward /= np.linalg.norm(forward)
-    _, pos = positions_from_angles(skeleton, list(channels), np.asarray(angles_fc, dtype=float))
-    xy = np.stack([pos @ forward, pos @ up], axis=-1)
-    xy[..., 1] -= xy[..., 1].min(axis=1, keepdims=True)
-    return xy
+    forward = np.array([toes[0], 0.0, toes[2]]) / np.hypot(toes[0], toes[2])
+    joint_channels, joint_angles, track = place_frames(skeleton, channels, angles_fc)
+    _, pos = positions_from_angles(skeleton, joint_channels, joint_angles, track)
+    pos = pos - pos[:, :1] * np.array([1.0, 0.0, 1.0])
+    return np.stack([pos @ forward, pos[..., 1]], axis=-1)
 
 
 def bone_segments(skeleton: Skeleton) -> list[tuple[int, int, str]]:

@@ -175,7 +175,7 @@ class PlayerModel:
     std: np.ndarray
     channels: list[str]
     skeleton: Any
-    root_track: np.ndarray  # (1, 6) the held root of the export convention
+    pose: Any  # the held root's tilt (RootPose) of the export convention; place_root puts it on the ground
     fps: float
     mode: str
     gibbs_iterations: int
@@ -195,7 +195,7 @@ class PlayerModel:
         from tdbn.motion import cmu
         from tdbn.motion.acclaim import read_asf
         from tdbn.experiments.config import config_sha256
-        from tdbn.motion.export import held_root, root_pose_from_clips
+        from tdbn.motion.export import root_pose_from_clips
         from tdbn.models.trained import load_crbm, load_rbm
 
         config, section = load_section(experiment, config_files)
@@ -231,7 +231,7 @@ class PlayerModel:
             experiment=experiment, section=section, rbm=rbm, crbm=crbm, hidden=hidden,
             normalized=data["normalized"], clip_index=np.asarray(data["clip_index"]), clip_names=clip_names,
             mean=data["mean"], std=data["std"], channels=[str(c) for c in data["channels"]],
-            skeleton=skeleton, root_track=held_root(skeleton, 1, pose), fps=fps,
+            skeleton=skeleton, pose=pose, fps=fps,
             mode=mode or section["generate"]["mode"],
             gibbs_iterations=int(section["generate"]["gibbs_iterations"]),
             seed=int(section["seed"] if seed is None else seed), warnings=warnings,
@@ -242,10 +242,9 @@ class PlayerModel:
     def _prepare_drawing(self, training_angles: np.ndarray) -> None:
         """Joint names, segments in drawing order, and a fixed camera from the training motion."""
         from tdbn.render.animation import FAR, NEAR, TRUNK, bone_classes
-        from tdbn.motion.kinematics import positions_from_angles
+        from tdbn.motion.root import foot_joints
 
-        track = np.repeat(self.root_track, len(training_angles), axis=0)
-        names, positions = positions_from_angles(self.skeleton, self.channels, training_angles, track)
+        names, positions = self._positions(training_angles)
         self.joint_names = list(names)
         index = {name: j for j, name in enumerate(names)}
         classes = bone_classes(self.skeleton)
@@ -256,7 +255,7 @@ class PlayerModel:
         if "head" in index and "head" in self.skeleton.parent:
             self.head = [index["head"], index[self.skeleton.parent["head"]]]
         z, y = positions[..., 2], positions[..., 1]
-        feet = [index[b] for b in self.skeleton.bones if "foot" in b or "toes" in b]
+        feet = foot_joints(self.skeleton)
         ground = float(y[:, feet].min()) if feet else float(y.min())
         self.bounds = {"z_min": float(z.min()), "z_max": float(z.max()), "y_min": min(float(y.min()), ground),
                        "y_max": float(y.max()), "ground": ground}
@@ -346,13 +345,20 @@ class PlayerModel:
     def draw(self, normalized_angles: np.ndarray) -> tuple[list[list[float]], str]:
         """Side-view joint positions ``[[z, y], ...]`` and the label of one normalised frame (1, 56)."""
         from tdbn.measures.analysis import label_frames
-        from tdbn.motion.kinematics import positions_from_angles
 
-        degrees = normalized_angles * self.std + self.mean
-        _, positions = positions_from_angles(self.skeleton, self.channels, degrees, self.root_track)
+        _, positions = self._positions(normalized_angles * self.std + self.mean)
         side = np.round(positions[0][:, [2, 1]], 3)
         label = str(label_frames(normalized_angles, self.normalized, self.clip_index, self.clip_names)[0])
         return side.tolist(), label
+
+    def _positions(self, angles: np.ndarray) -> tuple[list[str], np.ndarray]:
+        """Joint positions (F, J, 3) of frames placed as every export is (each frame on its own: a
+        root: velocity model's root stays at the origin, at its learned height)."""
+        from tdbn.motion.kinematics import positions_from_angles
+        from tdbn.motion.root import place_frames
+
+        channels, joint_angles, track = place_frames(self.skeleton, self.channels, angles, self.pose)
+        return positions_from_angles(self.skeleton, channels, joint_angles, track)
 
     def describe(self) -> dict:
         """What ``GET /config`` answers."""

@@ -68,6 +68,37 @@ experiments:
           from_frame: 100
           delay_cycles: 0.5
 
+  # The walk experiment with the root's own motion learned (root: velocity): six more
+  # visible channels of the trunk part (forward and lateral step, height, turn, pitch, roll
+  # of the pelvis in the body frame; Taylor et al. 2007), integrated when placing the
+  # motion, so the exported walk travels. metrics/summary.csv adds its pace and foot skate
+  # against the training walk's; the other rows compare with `walk` (root: none).
+  walk_root:
+    root: velocity
+    clips:
+      - name: walk
+        asf: subjects/02/02.asf
+        amc: subjects/02/02_01.amc
+        start: 0
+        stop: null
+        sha256: 1503c481f4726e640c77888f0c841dd3be0694684bcd32296cf53685c6fc1492
+        asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
+    control:
+      scheme: none
+    scenarios:
+      walk_long:
+        seconds: 60
+      perturbed:
+        runs: 100
+        seconds: 2
+        initial_noise: 1.0
+      left_leg_shift:
+        seconds: 10
+        replay:
+          part: left_leg
+          from_frame: 100
+          delay_cycles: 0.5
+
   walk_run:
     clips:
       - name: walk

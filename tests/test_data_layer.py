@@ -44,7 +44,7 @@ def raw_amc_rows(path: Path) -> dict[str, list[list[float]]]:
 # --- config -------------------------------------------------------------------------
 
 def test_shipped_config_is_valid(config):
-    assert set(config["experiments"]) == {"walk", "walk_run", "three_motions"}
+    assert set(config["experiments"]) == {"walk", "walk_root", "walk_run", "three_motions"}
 
 
 def test_schema_rejects_unknown_key_naming_it(config):

@@ -105,3 +105,84 @@ def test_foot_skate_of_a_treadmill_walk_is_the_walking_speed(cmu_root, skeleton)
     pace = path_length(skeleton, root) / (len(root) / 40)
     assert real < 0.3 * pace
     assert treadmill > 0.8 * pace
+
+
+# --- root: velocity through the data layer, the metrics and the export --------------------------
+
+
+@pytest.fixture(scope="module")
+def walk_root_data(cmu_root):
+    from pathlib import Path
+
+    from tdbn.experiments.config import experiment_section, load_config
+    from tdbn.motion import dataset
+
+    config = load_config(Path(__file__).resolve().parents[1] / "config.yaml")
+    section = experiment_section(config, "walk_root")
+    assert section["root"] == "velocity"
+    return section, dataset.build_dataset(cmu_root, section["clips"], section["control"], 20, 40,
+                                          root_motion=section["root"])
+
+
+def test_root_velocity_adds_six_trunk_channels_and_none_adds_none(walk_root_data, cmu_root, skeleton):
+    from tdbn.motion import dataset
+
+    section, data = walk_root_data
+    assert data.channels[-len(ROOT_CHANNELS):] == list(ROOT_CHANNELS)
+    assert data.angles.shape == (115, 56 + len(ROOT_CHANNELS))
+    assert data.part[-len(ROOT_CHANNELS):].tolist() == [dataset.PARTS.index("trunk")] * len(ROOT_CHANNELS)
+    _, _, root = _clip(cmu_root, skeleton, "02_01")
+    np.testing.assert_array_equal(data.angles[:, 56:], root_velocity(skeleton, root))
+    plain = dataset.build_dataset(cmu_root, section["clips"], section["control"], 20, 40)
+    assert len(plain.channels) == 56
+    np.testing.assert_array_equal(plain.angles, data.angles[:, :56])
+
+
+def _experiment(data, generated_angles, skeleton):
+    from tdbn.artifacts import Artifact
+    from tdbn.measures.metrics import Experiment
+
+    datasets = {**data.datasets(), "channels": np.array(data.channels), "clip_names": np.array(data.clip_names)}
+    generated = {"walk_long": Artifact(path="walk_long.h5", datasets={"angles": generated_angles[None]},
+                                       attrs={"scenario": "{}"})}
+    return Experiment(Artifact(path="data.h5", datasets=datasets, attrs={"fps": 40.0}), generated, skeleton)
+
+
+def test_root_metrics_compare_pace_and_skate_with_the_training_walk(walk_root_data, skeleton):
+    from tdbn.measures.metrics import root_metrics
+
+    _, data = walk_root_data
+    rows = root_metrics(_experiment(data, data.angles, skeleton))["summary"].set_index("metric")
+    assert rows.loc["root_pace_ratio", "value"] == pytest.approx(1.0)
+    assert rows.loc["foot_skate_ratio", "value"] == pytest.approx(1.0)
+    assert rows.loc["root_pace_training", "value"] == pytest.approx(20.9, abs=0.1)  # ASF units per second
+    assert bool(rows.loc["root_pace_ratio", "ok"]) and bool(rows.loc["foot_skate_ratio", "ok"])
+    # the same legs on a treadmill: no pace and the feet slide at the walking speed
+    treadmill = data.angles.copy()
+    treadmill[:, [data.channels.index(c) for c in ("root.forward", "root.lateral", "root.turn")]] = 0.0
+    rows = root_metrics(_experiment(data, treadmill, skeleton))["summary"].set_index("metric")
+    assert rows.loc["root_pace_ratio", "value"] == pytest.approx(0.0)
+    assert rows.loc["foot_skate_ratio", "value"] > 3.0
+    assert not bool(rows.loc["root_pace_ratio", "ok"]) and not bool(rows.loc["foot_skate_ratio", "ok"])
+
+
+def test_export_of_a_root_velocity_walk_travels(walk_root_data, skeleton, subject2_asf, tmp_path):
+    from tdbn.artifacts import write_artifact
+    from tdbn.cli import main
+
+    _, data = walk_root_data
+    data_path = write_artifact(tmp_path / "data.h5", "data", data.datasets(), section={},
+                               attrs={"fps": 40.0, "source_fps": 120.0})
+    runs = np.stack([data.angles[:40], data.angles[40:80]])
+    generated = write_artifact(
+        tmp_path / "walk_long.h5", "generated",
+        {"hidden": np.zeros((2, 40, 150)), "angles": runs, "control": np.zeros((2, 40, 0))},
+        section={}, attrs={"scenario": {"name": "walk_long"}, "seed": 0, "mode": "mean_field"})
+    amc = tmp_path / "export" / "walk_long.amc"
+    assert main(["export", "--generated", str(generated), "--data", str(data_path), "--asf", str(subject2_asf),
+                 "--amc", str(amc), "--run", "1", "--root-height", "0"]) == 0
+    back = read_amc(amc, skeleton)
+    np.testing.assert_allclose(back.root, integrate_root(skeleton, data.angles[40:80, 56:]), atol=1e-9)
+    assert back.root[-1, 2] > 15.0  # about 0.5 units a frame along +z
+    assert main(["animate", "--generated", str(generated), "--data", str(data_path), "--asf", str(subject2_asf),
+                 "-o", str(tmp_path / "walk.gif"), "--root-height", "0"]) == 0

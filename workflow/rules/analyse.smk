@@ -5,6 +5,7 @@ rule analyse:
     input:
         data="results/{experiment}/data.h5",
         generated=generated_files,
+        asf=skeleton_file,
     output:
         report(
             directory("results/{experiment}/metrics"),
@@ -23,7 +24,7 @@ rule analyse:
         "../envs/tdbn.yaml"
     shell:
         "python -m tdbn analyse --section {params.section:q} --data {input.data:q} "
-        "--generated {input.generated:q} --output {output:q} > {log:q} 2>&1"
+        "--generated {input.generated:q} --asf {input.asf:q} --output {output:q} > {log:q} 2>&1"
 
 
 rule control_units_sweep:

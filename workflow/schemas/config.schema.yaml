@@ -126,6 +126,9 @@ $defs:
       crbm: {$ref: "#/$defs/crbm"}
       generate: {$ref: "#/$defs/generate"}
       seed: {type: integer, description: "overrides the global seed for this experiment"}
+      root:
+        enum: [none, velocity]
+        description: "none (the thesis): the feet put on the ground; velocity: the model also learns the root's motion"
       scenarios:
         type: object
         additionalProperties: {$ref: "#/$defs/scenario"}

@@ -86,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_stage(sub, "generate", "the model -> generated/<scenario>.h5", data, rbm, hidden, crbm,
                ("--scenario", {"required": True, "help": "scenario name in the section"}))
     _add_stage(sub, "analyse", "data.h5 + generated/*.h5 -> metrics/*.csv (--output is the folder)", data,
-               ("--generated", {"nargs": "+", "required": True, "help": "generated/<scenario>.h5 files"}))
+               ("--generated", {"nargs": "+", "required": True, "help": "generated/<scenario>.h5 files"}),
+               ("--asf", {"help": "the experiment's ASF skeleton (the root metrics of root: velocity)"}))
     bench = sub.add_parser("bench", help="time training and generation; the last line is one JSON object with --json")
     bench.add_argument("--json", action="store_true", help="print the results as one JSON object, last")
     bench.add_argument("--repeats", type=int, default=3, help="repeats of each timing (the best is kept)")

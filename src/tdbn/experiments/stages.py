@@ -32,7 +32,8 @@ def log(message: str) -> None:
 
 def preprocess(section: dict[str, Any], root: str | Path, output: str | Path) -> Path:
     """CMU clips -> ``data.h5``."""
-    data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"])
+    data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"],
+                         root_motion=section.get("root", "none"))
     log(f"{section['experiment']}: {len(data.angles)} frames at {data.fps:g} fps from "
         f"{len(data.clip_names)} clips ({', '.join(data.clip_names)}), {len(data.channels)} channels")
     return artifacts.write_artifact(
@@ -187,11 +188,11 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
 
 
 def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: list[str | Path],
-            output_dir: str | Path) -> Path:
-    """``data.h5`` + ``generated/*.h5`` -> ``metrics/<table>.csv`` (written whole, then renamed)."""
+            output_dir: str | Path, asf_path: str | Path | None = None) -> Path:
+    """``data.h5`` + ``generated/*.h5`` (+ the ASF) -> ``metrics/<table>.csv`` (written whole, then renamed)."""
     from tdbn.measures.metrics import Experiment, analyse as analyse_tables
 
-    tables = analyse_tables(Experiment.load(data_path, generated_paths))
+    tables = analyse_tables(Experiment.load(data_path, generated_paths, asf_path))
     with atomic_directory(output_dir) as tmp:
         for name, table in tables.items():
             table.to_csv(tmp / f"{name}.csv", index=False, float_format="%.6g")
@@ -238,7 +239,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.stage == "train-crbm":
         train_crbm(args.section, args.data, args.hidden, args.output)
     elif args.stage == "analyse":
-        analyse(args.section, args.data, args.generated, args.output)
+        analyse(args.section, args.data, args.generated, args.output, args.asf)
     elif args.stage == "generate":
         generate(args.section, args.scenario, args.data, args.rbm, args.hidden, args.crbm, args.output)
     else:  # pragma: no cover - argparse only offers known stages

@@ -30,8 +30,9 @@ SETTLE_S = 2.0
 class Experiment:
     """The training data and the generated scenarios of one experiment, normalised."""
 
-    def __init__(self, data: Artifact, generated: dict[str, Artifact]):
+    def __init__(self, data: Artifact, generated: dict[str, Artifact], skeleton=None):
         self.data = data
+        self.skeleton = skeleton  # the ASF Skeleton, for measures of placed motion (root: velocity)
         self.generated = generated
         self.fps = float(data.attrs["fps"])
         self.mean, self.std = data["mean"], data["std"]
@@ -41,12 +42,18 @@ class Experiment:
         self._normalized: dict[str, np.ndarray] = {}
 
     @classmethod
-    def load(cls, data_path: str | Path, generated_paths: list[str | Path]) -> "Experiment":
+    def load(cls, data_path: str | Path, generated_paths: list[str | Path],
+             asf_path: str | Path | None = None) -> "Experiment":
         generated = {}
         for path in generated_paths:
             artifact = read_artifact(path, "generated")
             generated[Path(path).stem] = artifact
-        return cls(read_artifact(data_path, "data"), generated)
+        skeleton = None
+        if asf_path is not None:
+            from tdbn.motion.acclaim import read_asf
+
+            skeleton = read_asf(asf_path)
+        return cls(read_artifact(data_path, "data"), generated, skeleton)
 
     def normalized(self, scenario: str) -> np.ndarray:
         """(R, T, D) generated angles of a scenario in normalised units (computed once;
@@ -169,10 +176,50 @@ def left_leg_rows(exp: Experiment) -> list[dict[str, Any]]:
     return summary.rows
 
 
+ROOT_WINDOW_S = 10.0  # the generated walk's pace and skate: its first 10 s
+
+
+def root_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
+    """``root: velocity``: the generated walk's pace and foot skate against the training walk's.
+
+    Both motions are placed by :func:`tdbn.motion.root.place_root` (the root integrated
+    from its channels); pace is the root's horizontal path length per second, skate the
+    mean horizontal speed of the lowest foot while within 0.5 units of the motion's
+    ground (:func:`tdbn.motion.root.foot_skate`). Nothing without root channels.
+    """
+    from tdbn.motion import root
+
+    summary = Summary()
+    channels = [str(c) for c in exp.data["channels"]]
+    if not root.split_root_channels(channels)[1]:
+        return {"summary": summary.table()}
+    if exp.skeleton is None:
+        raise ValueError("the root metrics of a root: velocity experiment need the skeleton (analyse --asf)")
+
+    def pace_and_skate(angles: np.ndarray) -> tuple[float, float]:
+        joint_channels, joint_angles, track = root.place_root(exp.skeleton, channels, angles)
+        seconds = (len(angles) - 1) / exp.fps
+        return (root.path_length(exp.skeleton, track) / seconds,
+                root.foot_skate(exp.skeleton, joint_channels, joint_angles, track, exp.fps))
+
+    training = exp.data["angles"][exp.clip_index == exp.clip_names.index("walk")]
+    generated = exp.generated["walk_long"]["angles"][0, : int(ROOT_WINDOW_S * exp.fps)]
+    pace_training, skate_training = pace_and_skate(training)
+    pace, skate = pace_and_skate(generated)
+    summary.add("root_pace_training", pace_training)
+    summary.add("root_pace_generated", pace)
+    summary.add("root_pace_ratio", pace / pace_training, "within 30% of 1", lambda v: abs(v - 1) <= 0.30)
+    summary.add("foot_skate_training", skate_training)
+    summary.add("foot_skate_generated", skate)
+    summary.add("foot_skate_ratio", skate / skate_training, "<= 1.5", lambda v: v <= 1.5)
+    return {"summary": summary.table()}
+
+
 # Each analysis and the scenarios it reads; an experiment gets every analysis whose
 # scenarios it generated, so a user's own experiment is analysed by what it has.
 ANALYSES: list[tuple[Callable[[Experiment], dict[str, pd.DataFrame]], tuple[str, ...]]] = [
     (walk_metrics, ("walk_long", "perturbed", "left_leg_shift")),
+    (root_metrics, ("walk_long",)),
 ]
 
 

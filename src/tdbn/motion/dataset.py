@@ -9,6 +9,11 @@ blocks of the sparse RBM. Frames are taken at the model rate by keeping every
 to zero mean and unit variance over all of the experiment's frames. A constant
 channel keeps std 1, so its normalised value is 0 rather than a division by zero.
 
+With ``root: velocity`` (an experiment option) each clip's frames also carry the
+root's own motion in the body frame, six more channels ``root.forward``, ``root.lateral``,
+``root.height``, ``root.turn``, ``root.pitch``, ``root.roll`` after the joint angles, in
+the trunk part (:mod:`tdbn.motion.root`); with ``root: none`` (the default) there are none.
+
 The control values clamped on the CRBM's top layer depend on the experiment's
 scheme: ``none`` (K = 0), ``gait`` (every unit holds the clip's level ``g``) or
 ``one_hot`` (one equal block of units per motion).
@@ -41,7 +46,7 @@ class DatasetError(ValueError):
 
 
 def body_part(bone: str) -> int:
-    """Index into :data:`PARTS` of the part a bone belongs to."""
+    """Index into :data:`PARTS` of the part a bone belongs to (``root``'s own motion: the trunk)."""
     for index, part in enumerate(PARTS[:4]):
         if bone in LIMB_BONES[part]:
             return index
@@ -96,9 +101,10 @@ def frame_step(source_fps: float, fps: float) -> int:
 
 
 def load_clip(
-    root: Path, clip: Mapping[str, Any], fps: float, source_fps: float = 120.0
+    root: Path, clip: Mapping[str, Any], fps: float, source_fps: float = 120.0, root_motion: str = "none"
 ) -> tuple[acclaim.Skeleton, list[str], np.ndarray, list[Path]]:
-    """One clip's skeleton, channel names and joint angles (F, D) in degrees at ``fps``."""
+    """One clip's skeleton, channel names and joint angles (F, D) in degrees at ``fps``; with
+    ``root_motion="velocity"`` the root's own motion (:data:`tdbn.motion.root.ROOT_CHANNELS`) too."""
     asf = cmu.require(root, clip["asf"], clip.get("asf_sha256"))
     amc = cmu.require(root, clip["amc"], clip["sha256"])
     skeleton = acclaim.read_asf(asf)
@@ -113,6 +119,14 @@ def load_clip(
     cropped = angles[start:stop:frame_step(source_fps, fps)]
     if len(cropped) == 0:
         raise DatasetError(f"{amc}: clip {clip['name']!r} frames {start}:{stop} select no frame")
+    if root_motion == "velocity":
+        from tdbn.motion.root import ROOT_CHANNELS, root_velocity
+
+        track = motion.root
+        if motion.angle_unit == "rad":
+            track = np.where([c.startswith("R") for c in skeleton.root_order], np.degrees(track), track)
+        channels = [*channels, *ROOT_CHANNELS]
+        cropped = np.hstack([cropped, root_velocity(skeleton, track[start:stop:frame_step(source_fps, fps)])])
     return skeleton, channels, cropped, [asf, amc]
 
 
@@ -155,14 +169,17 @@ def control_vector(control: Mapping[str, Any], units: int, motion: str | None = 
 
 
 def build_dataset(root: str | Path, clips: Sequence[Mapping[str, Any]], control: Mapping[str, Any], units: int,
-                  fps: float, source_fps: float = 120.0) -> Dataset:
-    """Load, resample, concatenate and normalise the clips; attach their (K = ``units``) control values."""
+                  fps: float, source_fps: float = 120.0, root_motion: str = "none") -> Dataset:
+    """Load, resample, concatenate and normalise the clips; attach their (K = ``units``) control values.
+
+    ``root_motion`` ``"velocity"`` appends the root's own motion of each clip as channels
+    ``root.forward`` ... of the trunk part (see :mod:`tdbn.motion.root`)."""
     root = Path(root)
     channels: list[str] | None = None
     parts: np.ndarray | None = None
     pieces, index, controls, inputs = [], [], [], []
     for number, clip in enumerate(clips):
-        skeleton, clip_channels, angles, files = load_clip(root, clip, fps, source_fps)
+        skeleton, clip_channels, angles, files = load_clip(root, clip, fps, source_fps, root_motion)
         if channels is None:
             channels = clip_channels
             parts = np.array([body_part(name.split(".")[0]) for name in channels], dtype=np.int64)

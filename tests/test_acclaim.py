@@ -486,6 +486,8 @@ def test_validate_every_shared_file(cmu_root):
 def test_validate_fps_option(subject2_asf, walk_amc):
     status, out, _ = run_cli(["validate", str(subject2_asf), str(walk_amc), "--fps", "40"])
     assert status == 0 and f"{343 / 40:.2f} s at 40 fps" in out
+    # the real walk: the feet leave the ground and the root travels about 60 units
+    assert "lowest foot height -0.0544 to 1.2528" in out and "root path 59.7 units" in out
 
 
 def test_validate_reports_bad_line(subject2_asf, walk_amc, tmp_path):

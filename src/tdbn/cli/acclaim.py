@@ -58,8 +58,18 @@ def run_validate(args: argparse.Namespace) -> int:
             continue
         print(f"{amc}: AMC: {motion.n_frames} frames ({int(motion.frame_numbers[0])}-"
               f"{int(motion.frame_numbers[-1])}), {motion.n_frames / fps:.2f} s at {fps:g} fps, "
-              f"angles in {motion.angle_unit}")
+              f"angles in {motion.angle_unit}; {_ground_summary(skeleton, motion)}")
     return status
+
+
+def _ground_summary(skeleton, motion) -> str:
+    """Where the feet and the root go: the lowest foot joint's height range and the root's path."""
+    from tdbn.motion.root import foot_joints, path_length
+
+    _, positions = forward_kinematics(skeleton, motion)
+    lowest = positions[:, foot_joints(skeleton), 1].min(axis=1)
+    return (f"lowest foot height {lowest.min():.4f} to {lowest.max():.4f} (spread {np.ptp(lowest):.4f}), "
+            f"root path {path_length(skeleton, motion.root):.1f} units")
 
 
 def add_positions(subparsers) -> argparse.ArgumentParser:

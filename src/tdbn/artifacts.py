@@ -39,6 +39,11 @@ SCHEMA_VERSION = 1
 
 PROVENANCE_ATTRS = ("stage", "schema_version", "config_sha256", "package_version", "created_utc", "inputs")
 
+# With an experiment's ``root: velocity`` (tdbn.motion.root) data ``angles`` and ``normalized``
+# (and generated ``angles``) carry six more channels after the 56 joint angles, named in
+# ``channels`` root.forward, root.lateral, root.height, root.turn, root.pitch, root.roll, of
+# ``part`` 4 (trunk); ``root: none`` (the default) has none. No ``root`` dataset is stored:
+# every consumer places the root from the angles with tdbn.motion.root.place_root.
 # The datasets of each stage: name -> (number of dimensions, dtype kind).
 # kind: "f" float64, "i" integer, "b" bool, "S" UTF-8 string.
 CONTRACT: dict[str, dict[str, tuple[int, str]]] = {

@@ -49,7 +49,7 @@ from PIL import Image, ImageDraw, ImageFont
 from tdbn.motion.acclaim import ROOT, Skeleton, values_from_angles
 from tdbn.motion.dataset import limb_side
 from tdbn.motion.export import RootPose
-from tdbn.motion.root import foot_joints, place_root, split_root_channels
+from tdbn.motion.root import foot_joints, place_root
 from tdbn.files import atomic_output
 from tdbn.motion.kinematics import forward_kinematics
 

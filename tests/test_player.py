@@ -647,8 +647,14 @@ def test_export_of_a_trained_experiment_needs_no_cmu_files(tiny, tmp_path, monke
                  "--bvh", str(tmp_path / "bend_hold.bvh")]) == 0
     trained = load_experiment(base)
     assert amc.with_suffix(".asf").read_bytes() == (base / "skeleton.asf").read_bytes()
-    back = read_amc(amc, read_asf(amc.with_suffix(".asf")))
-    np.testing.assert_array_equal(back.root[:, 1], trained.root_pose.height)
+    skeleton = read_asf(amc.with_suffix(".asf"))
+    back = read_amc(amc, skeleton)
+    # the recorded tilt, and every frame's lowest foot joint on the ground (root: none)
+    from tdbn.motion.root import lowest_foot_heights
+
+    np.testing.assert_allclose(back.root[:, 3:], np.broadcast_to(trained.root_pose.rotation, back.root[:, 3:].shape))
+    joints = trained.channels
+    np.testing.assert_allclose(lowest_foot_heights(skeleton, joints, back.angles(joints), back.root), 0.0, atol=1e-6)
 
 
 def test_figures_of_a_trained_experiment_need_no_cmu_files(tiny, tmp_path, monkeypatch):

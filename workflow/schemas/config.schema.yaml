@@ -150,6 +150,9 @@ $defs:
       generate: {$ref: "#/$defs/generate"}
       seed: {type: integer, description: "overrides the global seed for this experiment"}
       model: {enum: [tdbn, visible_crbm], description: "tdbn: RBM + CRBM over its hidden states; visible_crbm: a CRBM on the angles (baseline)"}
+      root:
+        enum: [none, velocity]
+        description: "none (the thesis): the feet put on the ground; velocity: the model also learns the root's motion"
       scenarios:
         type: object
         additionalProperties: {$ref: "#/$defs/scenario"}

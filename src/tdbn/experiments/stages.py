@@ -51,7 +51,8 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
 
     _clip_files(section, root)
     try:
-        data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"])
+        data = build_dataset(root, section["clips"], section["control"], section["crbm"]["hidden"], section["fps"],
+                             root_motion=section.get("root", "none"))
     except (AcclaimError, DatasetError) as exc:  # the message names the file and the clip
         raise setting_error(section, "clips", [c["name"] for c in section["clips"]], str(exc)) from exc
     log(f"{section['experiment']}: {len(data.angles)} frames at {data.fps:g} fps from "
@@ -278,11 +279,11 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
 
 
 def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: list[str | Path],
-            output_dir: str | Path) -> Path:
-    """``data.h5`` + ``generated/*.h5`` -> ``metrics/<table>.csv`` (written whole, then renamed)."""
+            output_dir: str | Path, asf_path: str | Path | None = None) -> Path:
+    """``data.h5`` + ``generated/*.h5`` (+ the ASF) -> ``metrics/<table>.csv`` (written whole, then renamed)."""
     from tdbn.measures.metrics import Experiment, analyse as analyse_tables
 
-    tables = analyse_tables(Experiment.load(data_path, generated_paths))
+    tables = analyse_tables(Experiment.load(data_path, generated_paths, asf_path))
     with atomic_directory(output_dir) as tmp:
         for name, table in tables.items():
             table.to_csv(tmp / f"{name}.csv", index=False, float_format="%.6g")
@@ -330,7 +331,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.stage == "train-crbm":
         train_crbm(args.section, args.data, args.hidden, args.output)
     elif args.stage == "analyse":
-        analyse(args.section, args.data, args.generated, args.output)
+        analyse(args.section, args.data, args.generated, args.output, args.asf)
     elif args.stage == "generate":
         generate(args.section, args.scenario, args.data, args.rbm, args.hidden, args.crbm, args.output)
     else:  # pragma: no cover - argparse only offers known stages

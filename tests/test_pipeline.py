@@ -25,18 +25,37 @@ STAGE_OF = {"data.h5": "data", "rbm.h5": "rbm", "hidden.h5": "hidden", "crbm.h5"
 pytestmark = pytest.mark.slow
 
 
-def snakemake(workdir: Path, cmu_root: Path, *targets: str, config: tuple[str, ...] = (),
-              overlays: tuple[Path, ...] = (), check: bool = True) -> subprocess.CompletedProcess:
-    """Run the real Snakefile in ``workdir`` over config.yaml + the smoke overlay (+ ``overlays``)."""
+def snakemake_command(workdir: Path, *targets: str, config: tuple[str, ...] = (),
+                      overlays: tuple[Path, ...] = (), profile: Path | None = None,
+                      timeout: int = 600) -> list[str]:
+    """The command that runs the real Snakefile in ``workdir`` over config.yaml + the smoke
+    overlay (+ ``overlays``), through ``profile`` if given. It is ended by SIGINT after
+    ``timeout`` seconds: Snakemake answers SIGTERM by waiting for its running jobs, SIGINT
+    by cancelling them (SLURM jobs too)."""
     command = [
+        "timeout", "-s", "INT", str(timeout),
         sys.executable, "-m", "snakemake", *(targets or ("all",)), "-s", str(REPO / "Snakefile"),
         "-d", str(workdir), "--cores", "2", "--quiet", "all",
         "--configfile", str(REPO / "config.yaml"), str(SMOKE), *map(str, overlays),
     ]
+    if profile is not None:
+        command += ["--profile", str(profile)]
     if config:
         command += ["--config", *config]
-    env = {**os.environ, "TDBN_CMU_ROOT": str(cmu_root), "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    return command
+
+
+def snakemake_env(cmu_root: Path) -> dict[str, str]:
+    """The environment of a Snakemake run: the CMU root, this venv's python first on PATH."""
+    return {**os.environ, "TDBN_CMU_ROOT": str(cmu_root), "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+
+
+def snakemake(workdir: Path, cmu_root: Path, *targets: str, config: tuple[str, ...] = (),
+              overlays: tuple[Path, ...] = (), check: bool = True, profile: Path | None = None,
+              timeout: int = 600) -> subprocess.CompletedProcess:
+    """Run :func:`snakemake_command` to the end; with ``check``, fail on a non-zero exit."""
+    command = snakemake_command(workdir, *targets, config=config, overlays=overlays, profile=profile, timeout=timeout)
+    result = subprocess.run(command, env=snakemake_env(cmu_root), capture_output=True, text=True, timeout=timeout + 60)
     if check and result.returncode != 0:
         raise AssertionError(f"snakemake failed ({result.returncode}):\n{result.stdout[-3000:]}\n{result.stderr[-5000:]}")
     return result
@@ -124,21 +143,27 @@ def test_provenance_chain(smoke_runs):
             assert artifacts.sha256_file(resolved) == digest, f"{path}: input {input_path} changed"
 
 
-def test_same_config_and_seed_give_identical_datasets(smoke_runs):
-    first, second = smoke_runs
+def assert_same_artefacts(first: Path, second: Path) -> list[Path]:
+    """Every HDF5 artefact of run ``first`` is in run ``second`` with byte-identical datasets
+    and the same provenance but for the creation time; returns the files compared."""
     files = h5_files(first)
-    assert len(files) >= 20
+    assert [path.relative_to(first) for path in files] == [path.relative_to(second) for path in h5_files(second)]
     for path in files:
         other = second / path.relative_to(first)
         a, b = artifacts.read_artifact(path), artifacts.read_artifact(other)
         assert a.datasets.keys() == b.datasets.keys()
         for name in a.datasets:
             assert a[name].dtype == b[name].dtype and a[name].shape == b[name].shape
-            assert a[name].tobytes() == b[name].tobytes(), f"{path}:{name} differs between two runs"
-        for key in ("config_sha256", "stage"):
-            assert a.attrs[key] == b.attrs[key]
+            assert a[name].tobytes() == b[name].tobytes(), f"{path}:{name} differs between {first} and {second}"
+        for key in a.attrs.keys() - {"created_utc", "inputs"}:
+            assert a.attrs[key] == b.attrs[key], f"{path}: attribute {key} differs"
         # the same inputs; their sums differ only through the inputs' own creation times
         assert a.inputs.keys() == b.inputs.keys()
+    return files
+
+
+def test_same_config_and_seed_give_identical_datasets(smoke_runs):
+    assert len(assert_same_artefacts(*smoke_runs)) >= 20
 
 
 def test_different_seeds_give_different_weights(smoke_runs, cmu_root, tmp_path):

@@ -3,6 +3,7 @@ reproducibility, interrupted and diverging stages."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -175,7 +176,7 @@ def test_different_seeds_give_different_weights(smoke_runs, cmu_root, tmp_path):
 
 
 def test_stage_killed_while_writing_leaves_nothing_and_is_remade(cmu_root, tmp_path):
-    """SIGKILL a real generate stage while its artefact is being written."""
+    """SIGKILL, then SIGTERM, a real generate stage while its artefact is being written."""
     snakemake(tmp_path, cmu_root, "results/walk_run/crbm.h5")
     section = json.loads(subprocess.run(
         [sys.executable, "-c", (
@@ -190,19 +191,38 @@ def test_stage_killed_while_writing_leaves_nothing_and_is_remade(cmu_root, tmp_p
     command = [sys.executable, "-m", "tdbn", "generate", "--section", json.dumps(section), "--scenario", "big_sweep",
                "--data", str(results / "data.h5"), "--rbm", str(results / "rbm.h5"),
                "--hidden", str(results / "hidden.h5"), "--crbm", str(results / "crbm.h5"), "--output", str(output)]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    caught = False
-    deadline = time.monotonic() + 120
-    while process.poll() is None and time.monotonic() < deadline:
-        if any(output.parent.glob(".big_sweep.h5.*.tmp")):
-            process.send_signal(signal.SIGKILL)
-            caught = True
-            break
-        time.sleep(0.0005)
-    process.wait()
-    assert caught, "the stage finished before its temporary file was seen"
-    assert process.returncode == -signal.SIGKILL
-    assert not output.exists()
+
+    def being_written() -> bool:
+        """h5py has begun writing the stage's temporary file."""
+        for tmp in output.parent.glob(".big_sweep.h5.*.tmp"):
+            with contextlib.suppress(FileNotFoundError):
+                if tmp.stat().st_size > 0:
+                    return True
+        return False
+
+    for stop in (signal.SIGKILL, signal.SIGTERM):
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        caught = False
+        deadline = time.monotonic() + 120
+        while process.poll() is None and time.monotonic() < deadline:
+            if being_written():
+                process.send_signal(stop)
+                caught = True
+                break
+            time.sleep(0.0005)
+        process.wait()
+        assert caught, "the stage finished before its temporary file was seen"
+        assert not output.exists()
+        leftovers = list(output.parent.glob(".big_sweep.h5.*.tmp"))
+        if stop == signal.SIGKILL:
+            # nothing can catch SIGKILL: at most the temporary file is left, never a partial output
+            assert process.returncode == -signal.SIGKILL
+            for leftover in leftovers:
+                leftover.unlink()
+        else:
+            # SIGTERM (scancel's, timeout's) leaves through the cleanup: not even the temporary file
+            assert process.returncode == 128 + signal.SIGTERM
+            assert not leftovers, leftovers
     # the rule's own output, killed the same way through Snakemake, is remade by the next run
     target = results / "generated" / "walk_to_run.h5"
     snakemake(tmp_path, cmu_root, "results/walk_run/generated/walk_to_run.h5")

@@ -9,6 +9,11 @@ latency-wait: 60
 # first sacct poll 10 s after a submission, then 10 s longer each poll in which nothing
 # finished (the plugin's own cap is 180 s): short stages are seen finishing quickly
 slurm-init-seconds-before-status-checks: 10
+# job states from squeue, not sacct: the plugin (2.8.0) takes sacct's "CANCELLED by <uid>"
+# for a running job and waits forever for an scancel'd one. squeue keeps a finished job for
+# MinJobAge (300 s by default), and the plugin goes back to sacct by itself where MinJobAge
+# is under 3x the first poll's delay.
+slurm-status-command: squeue
 
 # Resources: every rule runs on one thread (tdbn pins BLAS to one). mem_mb is about 3x the
 # largest max_rss and runtime (minutes) 10x or more the longest s that the benchmark/*.tsv

@@ -10,6 +10,7 @@ diverging training run) are printed as one ``error:`` line, exit status 1.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -120,9 +121,16 @@ def _run_sweep_table(args: argparse.Namespace) -> int:
     return 0
 
 
+def _exit_on_sigterm(signum: int, frame) -> None:
+    # scancel, timeout and Snakemake stop a stage with SIGTERM: leaving through SystemExit runs
+    # the finally blocks of tdbn.files, so no temporary file is left beside the output
+    raise SystemExit(128 + signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from tdbn.errors import user_errors
 
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -6,7 +6,7 @@ jobs: 100
 # the most CPUs one group job asks for: its rules run that many at a time inside it
 cores: 2
 latency-wait: 60
-# first sacct poll 10 s after a submission, then 10 s longer each poll in which nothing
+# first status poll 10 s after a submission, then 10 s longer each poll in which nothing
 # finished (the plugin's own cap is 180 s): short stages are seen finishing quickly
 slurm-init-seconds-before-status-checks: 10
 # job states from squeue, not sacct: the plugin (2.8.0) takes sacct's "CANCELLED by <uid>"

@@ -111,7 +111,7 @@ def test_smoke_dag_through_slurm_equals_the_local_run(cluster, cmu_root, tmp_pat
 
 
 def test_scancelled_job_leaves_nothing_half_written_and_the_next_run_completes(cluster, cmu_root, tmp_path):
-    target = "results/walk/metrics"
+    target = "results/walk/crbm.h5"  # one SLURM job: the walk's training group
     env = snakemake_env(cmu_root)
     run = subprocess.Popen(snakemake_command(tmp_path, target, profile=SLURM_PROFILE, timeout=1500), env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -135,6 +135,5 @@ def test_scancelled_job_leaves_nothing_half_written_and_the_next_run_completes(c
 
     snakemake(tmp_path, cmu_root, target, profile=SLURM_PROFILE, timeout=1500)
     assert {"COMPLETED"} <= set(slurm_jobs(tmp_path).values())
-    assert sorted(p.name for p in (tmp_path / target).glob("*.csv")) == ["perturbed.csv", "summary.csv"]
-    # the four model artefacts and the walk's three scenarios
-    assert len(assert_whole_artefacts(tmp_path)) == 4 + 3
+    # the four model artefacts, whole
+    assert sorted(p.name for p in assert_whole_artefacts(tmp_path)) == ["crbm.h5", "data.h5", "hidden.h5", "rbm.h5"]

@@ -24,7 +24,9 @@ Measures, on the walk training data (``T`` frames of 56 normalised joint angles)
   ``encode``) as their ``benchmark:`` files record it.
 
 Timings are best-of-``repeats`` wall-clock times (``time.perf_counter``), except the
-DAG's, which runs once; on a shared machine they move with its load.
+DAG's, which runs once; on a shared machine they move with its load, which
+``load_average_1min_at_start`` records (``os.getloadavg``; above ``cpu_count`` the
+processes wait for a core).
 """
 
 from __future__ import annotations
@@ -100,7 +102,8 @@ def run_benchmark(
     T, n_visible = X.shape
     mask = block_mask(part, 30)
     n_hidden = mask.shape[1]
-    result: dict = {"frames": T, "visible": n_visible, "hidden": n_hidden, "cpu_count": os.cpu_count()}
+    result: dict = {"frames": T, "visible": n_visible, "hidden": n_hidden, "cpu_count": os.cpu_count(),
+                    "load_average_1min_at_start": os.getloadavg()[0]}  # wall times stretch with the load
 
     # 1. The whole walk training.
     say(f"training the walk model (RBM 1000 epochs + CRBM 100 epochs on {T} frames), x{repeats}")

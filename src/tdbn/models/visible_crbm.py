@@ -120,10 +120,6 @@ class VisibleCRBM(BaseEstimator):
         mean += scratch
         return mean
 
-    def decode(self, visible):
-        """The state is the angles: a copy of ``visible``."""
-        return np.array(visible, dtype=np.float64)
-
     @classmethod
     def from_arrays(cls, autoregressive, past_to_hidden, weights, visible_bias, hidden_bias, **params):
         """Rebuild a fitted model from stored arrays (the ``crbm.h5`` of a visible CRBM)."""

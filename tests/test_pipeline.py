@@ -83,8 +83,9 @@ def test_every_artefact_keeps_the_contract(smoke_runs):
         hidden = artifacts.read_artifact(base / "hidden.h5", "hidden")
         crbm = artifacts.read_artifact(base / "crbm.h5", "crbm")
         T = data["angles"].shape[0]
-        assert data["angles"].shape == data["normalized"].shape == (T, 56)
-        assert rbm["weights"].shape == rbm["mask"].shape == (56, 150)
+        D = 56 + (6 if spec.get("root") == "velocity" else 0)  # root: velocity adds root.forward ... root.roll
+        assert data["angles"].shape == data["normalized"].shape == (T, D)
+        assert rbm["weights"].shape == rbm["mask"].shape == (D, 150)
         assert np.all(rbm["weights"][~rbm["mask"]] == 0)
         assert hidden["hidden"].shape == (T, 150)
         K2 = crbm["weights"].shape[1]
@@ -97,7 +98,7 @@ def test_every_artefact_keeps_the_contract(smoke_runs):
         for scenario, scenario_spec in spec["scenarios"].items():
             generated = artifacts.read_artifact(base / "generated" / f"{scenario}.h5", "generated")
             R, T_gen, H = generated["hidden"].shape
-            assert H == 150 and generated["angles"].shape == (R, T_gen, 56)
+            assert H == 150 and generated["angles"].shape == (R, T_gen, D)
             assert generated["control"].shape == (R, T_gen, K)
             assert json.loads(generated.attrs["scenario"])["name"] == scenario
             assert generated.attrs["mode"] in ("mean_field", "stochastic")

@@ -11,6 +11,11 @@ experiments:
       walk_long: {seconds: 5}
       perturbed: {runs: 8, seconds: 1}
       left_leg_shift: {seconds: 4}
+  walk_root:
+    scenarios:
+      walk_long: {seconds: 5}
+      perturbed: {runs: 8, seconds: 1}
+      left_leg_shift: {seconds: 4}
   walk_run:
     scenarios:
       walk_to_run: {schedule: [{hold: walk, seconds: 1}, {hold: run, seconds: 1.5}]}

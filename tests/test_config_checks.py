@@ -97,6 +97,13 @@ def test_order_against_the_clip_lengths(config, cmu_root):
     ("walk", {"scenarios.perturbed.start_frame": 113}, "scenarios.perturbed.start_frame = 113: clip walk has 115 "
      "frames"),
     ("walk", {"seed": -1}, "experiment walk: seed = -1: seeds are integers >= 0"),
+    ("walk", {"rbm.hidden_per_part": 1000}, "experiment walk: rbm.hidden_per_part = 1000: 5000 hidden units with "
+     "crbm.order = 3 make the CRBM's autoregressive weights and their updates 1.8 GB"),
+    ("walk", {"scenarios.perturbed.runs": 100000}, "scenarios.perturbed.runs = 100000: 100000 runs of 80 frames make"),
+    ("walk_run", {"scenarios.walk_to_run.schedule": [{"hold": "run", "seconds": 2}]},
+     "scenarios.walk_to_run.schedule = [{\"hold\": \"run\", \"seconds\": 2}]: its analysis reads a schedule"),
+    ("walk_run", {"scenarios.transitions_stochastic.runs": 1}, "transitions_stochastic.runs = 1: its analysis "
+     "compares runs"),
     ("walk", {"rbm.learning_rate": float("nan")}, "experiment walk: rbm.learning_rate = nan: not a finite number"),
 ])
 def test_each_impossible_setting_names_its_key(config, cmu_root, experiment, changes, start):

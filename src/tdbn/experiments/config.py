@@ -128,6 +128,11 @@ SOURCE_FPS = 120.0
 # Fewer CRBM training windows than this (2.5 s at 40 fps, about two gait cycles) train,
 # but the stage warns in its log: a model that has seen so little motion says little.
 MIN_TRAINING_WINDOWS = 100
+# The largest array set a setting may ask for (a typo such as hidden_per_part 1000
+# would otherwise take the machine): the CRBM's autoregressive weights with their
+# momentum and update buffers, or one scenario's generated hidden states and angles.
+MAX_ARRAY_BYTES = 1 << 30
+N_ANGLES = 56  # joint angles of a CMU skeleton (for the size estimate)
 
 
 def _show(value: Any) -> str:
@@ -359,6 +364,38 @@ ANALYSED_SCENARIOS: dict[str, dict[str, Any]] = {
 }
 
 
+def _gb(n_bytes: float) -> str:
+    return f"{n_bytes / 1e9:.3g} GB"
+
+
+def _check_sizes(section: dict[str, Any]) -> None:
+    from tdbn.motion.dataset import PARTS
+
+    hidden = len(PARTS) * section["rbm"]["hidden_per_part"]
+    order = section["crbm"]["order"]
+    crbm_bytes = 3 * 8 * order * hidden * hidden
+    if crbm_bytes > MAX_ARRAY_BYTES:
+        raise setting_error(section, "rbm.hidden_per_part", section["rbm"]["hidden_per_part"],
+                            f"{hidden} hidden units with crbm.order = {order} make the CRBM's autoregressive "
+                            f"weights and their updates {_gb(crbm_bytes)}, over {_gb(MAX_ARRAY_BYTES)}: give fewer "
+                            f"hidden units per part (or a lower crbm.order)")
+    fps = section["fps"]
+    for name, spec in section["scenarios"].items():
+        if "sweep" in spec:
+            key, value = "sweep.levels.num", spec["sweep"]["levels"]["num"]
+            runs, n_frames = value * len(spec["sweep"]["starts"]), int(round(spec["seconds"] * fps))
+        else:
+            key, value = "runs", spec.get("runs", 1)
+            runs = value
+            n_frames = (sum(int(round(s["seconds"] * fps)) for s in spec["schedule"]) if "schedule" in spec
+                        else int(round(spec["seconds"] * fps)))
+        generated_bytes = 8 * runs * n_frames * (hidden + N_ANGLES) * (2 if "replay" in spec else 1)
+        if generated_bytes > MAX_ARRAY_BYTES:
+            raise setting_error(section, f"scenarios.{name}.{key}", value,
+                                f"{runs} runs of {n_frames} frames make {_gb(generated_bytes)} of generated motion, "
+                                f"over {_gb(MAX_ARRAY_BYTES)}: give fewer runs or seconds")
+
+
 def _check_analysed(section: dict[str, Any], names: list[str]) -> None:
     for name, spec in section["scenarios"].items():
         needs = ANALYSED_SCENARIOS.get(name)
@@ -396,13 +433,15 @@ def check_section(section: dict[str, Any], cmu_root: str | Path | None = None) -
     frames against ``crbm.order``, the clip names the control and the scenarios use,
     the control scheme against the control settings and the control units, each
     scenario's length, start frame and replay, what the analyses read of the
-    contract's scenarios, the seed, every hyperparameter set and every number finite. What only training shows
+    contract's scenarios, array sizes under :data:`MAX_ARRAY_BYTES`, the seed, every
+    hyperparameter set and every number finite. What only training shows
     (a diverging run) the stage reports in the same form.
     """
     _check_settings(section)
     frames = _check_clips(section, cmu_root)
     _check_control(section, list(frames))
     _check_scenarios(section, frames)
+    _check_sizes(section)
     _check_analysed(section, list(frames))
 
 

@@ -629,19 +629,25 @@ def test_play_without_the_skeleton_copy_says_what_to_rerun(tiny, tmp_path):
         load_experiment(base)
 
 
+def _generated_away_from_cmu(tiny, experiment: str, scenario: str, tmp_path: Path, monkeypatch):
+    """(results/<experiment>, a generated scenario) of the tiny models, then TDBN_CMU_ROOT unset, cwd elsewhere."""
+    results, configs = tiny
+    base = results / experiment
+    _, section = load_section(experiment, configs)
+    generated = tmp_path / f"{scenario}.h5"
+    stages.generate(section, scenario, base / "data.h5", base / "rbm.h5", base / "hidden.h5",
+                    base / "crbm.h5", generated)
+    monkeypatch.delenv("TDBN_CMU_ROOT", raising=False)
+    monkeypatch.chdir(tmp_path)
+    return base, generated
+
+
 def test_export_of_a_trained_experiment_needs_no_cmu_files(tiny, tmp_path, monkeypatch):
     """``export --generated G --data data.h5`` alone: skeleton and root from what the pipeline wrote."""
     from tdbn.cli import main
     from tdbn.motion.acclaim import read_amc, read_asf
 
-    results, configs = tiny
-    base = results / "three_motions"
-    _, section = load_section("three_motions", configs)
-    generated = tmp_path / "bend_hold.h5"
-    stages.generate(section, "bend_hold", base / "data.h5", base / "rbm.h5", base / "hidden.h5",
-                    base / "crbm.h5", generated)
-    monkeypatch.delenv("TDBN_CMU_ROOT", raising=False)
-    monkeypatch.chdir(tmp_path)
+    base, generated = _generated_away_from_cmu(tiny, "three_motions", "bend_hold", tmp_path, monkeypatch)
     amc = tmp_path / "bend_hold.amc"
     assert main(["export", "--generated", str(generated), "--data", str(base / "data.h5"), "--amc", str(amc),
                  "--bvh", str(tmp_path / "bend_hold.bvh")]) == 0
@@ -654,14 +660,7 @@ def test_export_of_a_trained_experiment_needs_no_cmu_files(tiny, tmp_path, monke
 def test_figures_of_a_trained_experiment_need_no_cmu_files(tiny, tmp_path, monkeypatch):
     from tdbn.cli import main
 
-    results, configs = tiny
-    base = results / "walk_run"
-    _, section = load_section("walk_run", configs)
-    generated = tmp_path / "walk_to_run.h5"
-    stages.generate(section, "walk_to_run", base / "data.h5", base / "rbm.h5", base / "hidden.h5",
-                    base / "crbm.h5", generated)
-    monkeypatch.delenv("TDBN_CMU_ROOT", raising=False)
-    monkeypatch.chdir(tmp_path)
+    base, generated = _generated_away_from_cmu(tiny, "walk_run", "walk_to_run", tmp_path, monkeypatch)
     assert main(["figures", "--data", str(base), "--generated", str(generated), "--output",
                  str(tmp_path / "figures")]) == 0
     assert (tmp_path / "figures" / "fig5_5.png").stat().st_size > 10_000

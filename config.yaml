@@ -194,6 +194,16 @@ experiments:
           - {hold: walk, seconds: 3}
           - {hold: bend, seconds: 0.1}
           - {hold: run, seconds: 4}
+      # the bend entered from every walk phase: run r switches P*r/48 frames after run 0
+      # (P the training walk period), so the last segment runs 3 s to 3 s + P
+      bend_from_every_phase:
+        runs: 48
+        start: walk
+        phase_steps: {cycle: walk}
+        schedule:
+          - {hold: walk, seconds: 3}
+          - {hold: bend, seconds: 2.5}
+          - {hold: run, seconds: 3}
       # the bend control held: the bend has an ending, so a fixed point, not a cycle
       bend_hold:
         start: walk

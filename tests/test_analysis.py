@@ -96,6 +96,24 @@ def test_first_stable_to_end_and_stretch():
     assert an.first_stable(mask, start=20) == -1
 
 
+def test_first_stable_for_a_fraction_of_the_rest():
+    # one stray False in the last ten frames: 90% of the rest still holds from frame 2
+    mask = np.array([0, 0, 1, 1, 1, 1, 0, 1, 1, 1, 1, 1], dtype=bool)
+    assert an.first_stable(mask) == 7
+    assert an.first_stable(mask, fraction=0.9) == 2
+    assert an.first_stable(mask, fraction=0.95) == 7
+    assert an.first_stable(np.zeros(5, dtype=bool), fraction=0.5) == -1
+    # the frame it starts from must itself hold
+    assert an.first_stable(np.array([0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1], dtype=bool), fraction=0.9) == 1
+
+
+def test_max_channel_step_sees_one_joint_jump():
+    x = np.zeros((5, 10))
+    x[3:, 7] = 0.8  # one channel jumps; the RMS over all ten is only 0.25
+    assert an.max_channel_step(x) == pytest.approx(0.8)
+    assert an.max_step(x) == pytest.approx(0.8 / np.sqrt(10))
+
+
 # ----------------------------------------------------------------------------
 def test_distance_to_cycle_on_and_off_cycle():
     cycle = orthogonal_cycle(40)

@@ -108,3 +108,24 @@ def test_control_unit_variants(config):
     assert variants["walk_run_units50"]["crbm"]["hidden"] == 50
     assert variants["walk_run_units50"]["experiment"] == "walk_run_units50"
     assert set(variants["walk_run_units5"]["scenarios"]) == {"walk_to_run", "run_to_walk", "ramp_up", "ramp_down"}
+
+
+def test_bend_from_every_phase_steps_the_switch_through_one_cycle(config):
+    section = experiment_section(config, "three_motions")
+    spec = section["scenarios"]["bend_from_every_phase"]
+    period = 44.6
+    scenario = compile_scenario("bend_from_every_phase", spec, section, period_frames=period)
+    assert scenario.runs == 48
+    switches = np.array([np.flatnonzero(m == "bend")[0] for m in scenario.motion])
+    runs = np.array([np.flatnonzero(m == "run")[0] for m in scenario.motion])
+    np.testing.assert_array_equal(switches - switches[0], np.round(period * np.arange(48) / 48))
+    assert switches[0] == 120 and switches[-1] - switches[0] < period
+    np.testing.assert_array_equal(runs - switches, 100)  # bend held 2.5 s in every run
+    assert np.all(scenario.n_frames - runs >= 120)  # then at least 3 s of running
+    # each run's own control: one-hot bend between its switches
+    bend_unit = section["control"]["motions"].index("bend")
+    for number in (0, 47):
+        np.testing.assert_array_equal(scenario.control[number, :, bend_unit] == 1,
+                                      scenario.motion[number] == "bend")
+    with pytest.raises(ScenarioError, match="phase_steps needs the period"):
+        compile_scenario("bend_from_every_phase", spec, section)

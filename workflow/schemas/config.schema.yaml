@@ -80,6 +80,13 @@ $defs:
           part: {enum: [left_leg, right_leg, left_arm, right_arm, trunk]}
           from_frame: {type: integer, minimum: 0}
           delay_cycles: {type: number}
+      phase_steps:
+        type: object
+        additionalProperties: false
+        required: [cycle]
+        description: "the runs switch out of the first segment at phases stepping through one cycle of this clip"
+        properties:
+          cycle: {type: string}
       sweep:
         type: object
         additionalProperties: false

@@ -19,6 +19,12 @@ A scenario names how many runs advance together (``runs``), for how long
 ``replay``
     from ``from_frame`` on, the hidden units of ``part`` are forced to those of an
     unperturbed reference run ``delay_cycles`` of a gait cycle late.
+``phase_steps``
+    ``{cycle: clip}``: the ``runs`` runs switch out of the first segment at phases
+    stepping evenly through one cycle of that clip: run ``r`` holds the first segment
+    ``round(P * r / runs)`` frames longer than run 0 (``P`` the clip's training period
+    in frames) and the last segment as much shorter, so every run has the same length
+    and its own schedule in ``control``.
 
 Everything random here comes from the generator passed in.
 """
@@ -80,12 +86,22 @@ def segment_starts(spec: Mapping[str, Any], fps: float) -> list[int]:
     return [0, *np.cumsum(segment_frames(spec, fps))[:-1].tolist()]
 
 
-def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, fps: float, start: str):
-    """(T, K) control, (T,) level and (T,) motion of a schedule of segments."""
+def phase_delays(runs: int, period_frames: float) -> np.ndarray:
+    """(runs,) frames by which run r's switch follows run 0's: ``round(P * r / runs)``."""
+    return np.round(period_frames * np.arange(runs) / runs).astype(int)
+
+
+def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, fps: float, start: str,
+              delay: int = 0, spare: int = 0):
+    """(T, K) control, (T,) level and (T,) motion of a schedule of segments; the first
+    segment ``delay`` frames longer and the last ``spare - delay`` longer (phase_steps)."""
     vectors, levels, motions = [], [], []
     current = control_vector(control, units, None if control["scheme"] == "none" else start)
     current_level = _level(control, start) if control["scheme"] != "none" else float("nan")
-    for number, (segment, frames) in enumerate(zip(spec["schedule"], segment_frames(spec, fps))):
+    lengths = segment_frames(spec, fps)
+    lengths[0] += delay
+    lengths[-1] += spare - delay
+    for number, (segment, frames) in enumerate(zip(spec["schedule"], lengths)):
         kinds = [k for k in ("hold", "ramp", "level") if k in segment]
         if len(kinds) != 1:
             raise ScenarioError(f"schedule segment {number}: give exactly one of hold, ramp, level")
@@ -113,8 +129,10 @@ def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, f
     return np.concatenate(vectors), np.concatenate(levels), np.concatenate(motions).astype(str)
 
 
-def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, Any]) -> Scenario:
-    """Turn one ``scenarios.<name>`` entry of an experiment's section into arrays."""
+def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, Any],
+                     period_frames: float | None = None) -> Scenario:
+    """Turn one ``scenarios.<name>`` entry of an experiment's section into arrays;
+    ``period_frames`` is the period of ``phase_steps.cycle`` (needed only with it)."""
     control, fps = section["control"], section["fps"]
     units = section["crbm"]["hidden"] if control["scheme"] != "none" else 0
     clip_names = [clip["name"] for clip in section["clips"]]
@@ -136,7 +154,19 @@ def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, A
         motion = np.full(level.shape, "", dtype=object).astype(str)
     else:
         runs = spec.get("runs", 1)
-        if "schedule" in spec:
+        if "phase_steps" in spec:
+            if "schedule" not in spec or len(spec["schedule"]) < 2:
+                raise ScenarioError(f"scenario {name}: phase_steps needs a schedule of at least two segments")
+            if spec["phase_steps"]["cycle"] not in clip_names:
+                raise ScenarioError(f"scenario {name}: phase_steps.cycle {spec['phase_steps']['cycle']!r} "
+                                    f"is not one of {clip_names}")
+            if period_frames is None or not np.isfinite(period_frames):
+                raise ScenarioError(f"scenario {name}: phase_steps needs the period of its cycle clip")
+            delays = phase_delays(runs, period_frames)
+            compiled = [_schedule(spec, control, units, fps, start, int(d), int(delays[-1])) for d in delays]
+            runs_control, level, motion = (np.stack(parts) for parts in zip(*compiled))
+            n_frames = runs_control.shape[1]
+        elif "schedule" in spec:
             schedule, level1, motion1 = _schedule(spec, control, units, fps, start)
             n_frames = len(schedule)
             if "seconds" in spec and int(round(spec["seconds"] * fps)) != n_frames:
@@ -147,9 +177,10 @@ def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, A
             schedule = np.tile(vector, (n_frames, 1))
             level1 = np.full(n_frames, _level(control, start) if control["scheme"] != "none" else np.nan)
             motion1 = np.full(n_frames, start if control["scheme"] != "none" else "", dtype=object).astype(str)
-        runs_control = np.repeat(schedule[None], runs, axis=0)
-        level = np.repeat(level1[None], runs, axis=0)
-        motion = np.repeat(motion1[None], runs, axis=0)
+        if "phase_steps" not in spec:
+            runs_control = np.repeat(schedule[None], runs, axis=0)
+            level = np.repeat(level1[None], runs, axis=0)
+            motion = np.repeat(motion1[None], runs, axis=0)
         start_clips = [start] * runs
     if "replay" in spec:
         if spec["replay"]["part"] not in PARTS:

@@ -131,10 +131,15 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
     data = artifacts.read_artifact(data_path, "data")
     hidden = artifacts.read_artifact(hidden_path, "hidden")["hidden"]
     rbm, crbm = load_rbm(rbm_path), load_crbm(crbm_path)
-    compiled = compile_scenario(scenario, section["scenarios"][scenario], section)
+    spec = section["scenarios"][scenario]
+    clip_names = list(data["clip_names"])
+    period_frames = None
+    if "phase_steps" in spec and spec["phase_steps"]["cycle"] in clip_names:
+        cycle = data["normalized"][data["clip_index"] == clip_names.index(spec["phase_steps"]["cycle"])]
+        period_frames = analysis.estimate_period(cycle, section["fps"]) * section["fps"]
+    compiled = compile_scenario(scenario, spec, section, period_frames)
     seeds = scenario_seed(section["seed"], scenario).spawn(2)
     rng_start, rng_run = (np.random.default_rng(s) for s in seeds)
-    clip_names = list(data["clip_names"])
     past = initial_past(hidden, data["clip_index"], clip_names, compiled, crbm.order, rng_start)
     control = None if compiled.control.shape[2] == 0 else np.swapaxes(compiled.control, 0, 1)
 
@@ -143,7 +148,7 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
                          gibbs_iterations=section["generate"]["gibbs_iterations"], random_state=rng_run)
 
     extra: dict[str, Any] = {}
-    attrs: dict[str, Any] = {}
+    attrs: dict[str, Any] = {} if period_frames is None else {"phase_period_frames": period_frames}
     clamp_schedule = None
     if "replay" in compiled.spec:
         # An unperturbed reference run, then the same run with one part replayed from it late.

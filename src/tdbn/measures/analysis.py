@@ -187,11 +187,14 @@ def frames_in(labels: np.ndarray, label: Hashable) -> int:
 # ----------------------------------------------------------------------------
 # "Stays": the one settling rule
 # ----------------------------------------------------------------------------
-def first_stable(mask: np.ndarray, start: int = 0, stay_frames: int | None = None) -> int:
+def first_stable(mask: np.ndarray, start: int = 0, stay_frames: int | None = None,
+                 fraction: float = 1.0) -> int:
     """First index ``i >= start`` from which a condition holds, or -1.
 
-    * ``stay_frames=None`` (default): ``mask[i:]`` is all True, i.e. the condition
-      holds *to the end of the series*; this is "settles and stays".
+    * ``stay_frames=None`` (default): ``mask[i]`` holds and so does at least
+      ``fraction`` of ``mask[i:]``; with ``fraction=1`` (default) the condition holds
+      *to the end of the series* ("settles and stays"); ``fraction=0.9`` is the
+      thesis's complete transition and the ramps' switch (brief excursions forgiven).
     * ``stay_frames=k``: ``mask[i:i+k]`` is all True (a stretch of ``k`` frames that
       must fit inside the series).
 
@@ -209,11 +212,10 @@ def first_stable(mask: np.ndarray, start: int = 0, stay_frames: int | None = Non
         return -1
     tail = mask_t[start:]
     if stay_frames is None:
-        false_at = np.flatnonzero(~tail)
-        if false_at.size == 0:
-            return start
-        first = start + int(false_at[-1]) + 1
-        return first if first < n else -1
+        held = np.cumsum(tail[::-1])[::-1]  # frames of tail[i:] where the condition holds
+        remaining = np.arange(tail.size, 0, -1)
+        hits = np.flatnonzero(tail & (held >= fraction * remaining - 1e-9))
+        return start + int(hits[0]) if hits.size else -1
     k = int(stay_frames)
     if k < 1:
         raise ValueError("stay_frames must be >= 1")
@@ -548,6 +550,16 @@ def max_step_training(frames: np.ndarray, clip_index: np.ndarray) -> float:
     return float(np.max(step_sizes(frames)[same_clip]))
 
 
+def max_channel_step(x: np.ndarray) -> float:
+    """Largest frame-to-frame change of any one channel, ``max_{t,c} |x[t+1,c] - x[t,c]|``:
+    the leap measure (a jump in one joint shows even when the RMS over all is small).
+
+    x : (T, D)
+    """
+    x_td = np.asarray(x, dtype=float)
+    return float(np.max(np.abs(np.diff(x_td, axis=0)))) if x_td.shape[0] > 1 else float("nan")
+
+
 def transition_time(
     switch_frame: int,
     *,
@@ -556,6 +568,7 @@ def transition_time(
     labels: np.ndarray | None = None,
     target: Hashable | None = None,
     stay_frames: int | None = None,
+    fraction: float = 1.0,
 ) -> int:
     """Frames from an abrupt control switch until the motion is on the new gait, -1
     if never.
@@ -567,9 +580,10 @@ def transition_time(
       the generated steady cycle, :func:`tail_cycle` of a run held at the target);
     * ``labels``: ``labels[t] == target`` (:func:`label_frames`), a weaker test.
 
-    The transition ends at ``first_stable(on_gait, switch_frame, stay_frames)``: by
-    default the condition must hold from there *to the end of the run*; with
-    ``stay_frames=k`` for ``k`` consecutive frames. Divide by fps for seconds.
+    The transition ends at ``first_stable(on_gait, switch_frame, stay_frames, fraction)``:
+    by default the condition must hold from there *to the end of the run* (for at least
+    ``fraction`` of the remaining frames); with ``stay_frames=k`` for ``k`` consecutive
+    frames. Divide by fps for seconds.
 
     distance, labels : (T,)
     """
@@ -581,7 +595,7 @@ def transition_time(
         on_gait = np.asarray(labels) == target
     else:
         on_gait = np.asarray(distance, dtype=float) <= tolerance
-    frame = first_stable(on_gait, switch_frame, stay_frames)
+    frame = first_stable(on_gait, switch_frame, stay_frames, fraction)
     return frame - int(switch_frame) if frame >= 0 else -1
 
 
@@ -593,11 +607,12 @@ def switch_index(
     from_label: Hashable,
     to_label: Hashable,
     stay_frames: int | None = None,
+    fraction: float = 1.0,
 ) -> int:
     """Frame at which a run changes gait from ``from_label`` to ``to_label``, or -1.
 
-    It is the first frame from which the label stays ``to_label`` (to the end, or
-    for ``stay_frames``; :func:`first_stable`), searched after the first frame
+    It is the first frame from which the label stays ``to_label`` (to the end, for at
+    least ``fraction`` of the remaining frames, or for ``stay_frames``; :func:`first_stable`), searched after the first frame
     labelled ``from_label``: a run that never was on ``from_label`` never switched
     from it (-1). Flicker around the threshold is absorbed: the switch is where the
     label settles, not where it first touches ``to_label``.
@@ -608,7 +623,7 @@ def switch_index(
     on_from = np.flatnonzero(labels_t == from_label)
     if on_from.size == 0:
         return -1
-    return first_stable(labels_t == to_label, int(on_from[0]) + 1, stay_frames)
+    return first_stable(labels_t == to_label, int(on_from[0]) + 1, stay_frames, fraction)
 
 
 def switch_level(
@@ -617,13 +632,14 @@ def switch_level(
     from_label: Hashable,
     to_label: Hashable,
     stay_frames: int | None = None,
+    fraction: float = 1.0,
 ) -> float:
     """Control level (gait parameter g) at which a ramp changes gait:
     ``levels[switch_index(labels, from_label, to_label)]``, NaN if it never does.
 
     levels, labels : (T,) the control value and the label of each frame
     """
-    frame = switch_index(labels, from_label, to_label, stay_frames)
+    frame = switch_index(labels, from_label, to_label, stay_frames, fraction)
     return float(np.asarray(levels, dtype=float).ravel()[frame]) if frame >= 0 else float("nan")
 
 

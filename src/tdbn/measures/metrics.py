@@ -38,6 +38,8 @@ class Experiment:
         self.training = data["normalized"]
         self.clip_index = data["clip_index"]
         self.clip_names = [str(n) for n in data["clip_names"]]
+        # channels that move in training (a constant channel is 0 in every normalised frame)
+        self.moving = self.training.std(axis=0) > 1e-6
         self._normalized: dict[str, np.ndarray] = {}
 
     @classmethod
@@ -199,14 +201,50 @@ def _final_label(exp: Experiment, run: np.ndarray) -> str:
     return str(analysis.majority_label(exp.labels(run[-int(exp.fps):])))
 
 
+# The thesis's complete transition: within this RMS (normalised, moving channels) of the
+# new gait's held cycle, for at least this fraction of the remaining frames.
+COMPLETE_TOLERANCE = 0.2
+STAY_FRACTION = 0.9
+# The leap is the largest one-channel step in this many frames after a switch.
+LEAP_FRAMES = 40
+
+
+def held_cycle(exp: Experiment, gait: str) -> np.ndarray | None:
+    """(P, D) the gait's own steady cycle as the model generates it held in that gait:
+    the second half of the longest first segment holding ``gait`` from its own clip
+    (e.g. run_to_walk's three seconds of running for walk_to_run), None if no scenario has one."""
+    best, cycle = 0, None
+    for name, artifact in exp.generated.items():
+        spec = _spec(exp, name)
+        if artifact.attrs["mode"] != "mean_field" or "schedule" not in spec:
+            continue
+        if spec["schedule"][0].get("hold") != gait or spec.get("start") != gait:
+            continue
+        end = segment_starts(spec, exp.fps)[1] if len(spec["schedule"]) > 1 else len(exp.normalized(name)[0])
+        if end > best:
+            best, cycle = end, exp.normalized(name)[0, end // 2 : end]
+    return cycle
+
+
+def leap_over_training(exp: Experiment, run: np.ndarray, switch: int, gaits: tuple[str, ...]) -> float:
+    """The largest one-channel step (moving channels) in the ``LEAP_FRAMES`` frames after a
+    switch, over the largest within the training clips of ``gaits``."""
+    after = run[max(switch - 1, 0) : switch + LEAP_FRAMES, exp.moving]
+    training = max(analysis.max_channel_step(exp.clip(gait)[:, exp.moving]) for gait in gaits)
+    return analysis.max_channel_step(after) / training
+
+
 def switch_rows(exp: Experiment, scenario: str, tolerance: float = 0.15) -> list[dict[str, Any]]:
     """An abrupt switch: the first gait before it, the time to the new gait, no leap.
 
     The motion is on a gait when its frames are nearest to that gait's training clip
-    (the project's one labelling); the transition ends when the labels stay on the new
-    gait to the end of the run. How long the run then takes to settle within
-    ``tolerance`` of its own final cycle is reported beside it. In stochastic mode the
-    frames are sampled, so neither the settling nor the step size has a target there.
+    (the project's one labelling); the label switch ends when the labels stay on the new
+    gait to the end of the run. The complete transition (the thesis's claim) ends at the
+    first frame from which the motion stays, for ``STAY_FRACTION`` of the remaining
+    frames, within ``COMPLETE_TOLERANCE`` of the new gait's held cycle (:func:`held_cycle`).
+    How long the run takes to settle within ``tolerance`` of its own final cycle is
+    reported beside them. In stochastic mode the frames are sampled, so neither the
+    settling, the complete transition nor the step size has a target there.
     """
     stochastic = exp.generated[scenario].attrs["mode"] == "stochastic"
     summary = Summary()
@@ -232,7 +270,15 @@ def switch_rows(exp: Experiment, scenario: str, tolerance: float = 0.15) -> list
         distance = analysis.distance_to_cycle(run[None], cycle)[0]
         summary.add(f"{name}_settle_frames", analysis.transition_time(switch, distance=distance,
                                                                       tolerance=tolerance))
-        summary.add(f"{name}_max_step_over_training", analysis.max_step(run) / largest_training_step, "<= 1.5",
+        held = held_cycle(exp, after)
+        if held is not None:
+            distance = analysis.distance_to_cycle(run[None, :, exp.moving], held[:, exp.moving])[0]
+            summary.add(f"{name}_complete_frames",
+                        analysis.transition_time(switch, distance=distance, tolerance=COMPLETE_TOLERANCE,
+                                                 fraction=STAY_FRACTION),
+                        "0 to 20 frames", lambda v: 0 <= v <= 20)
+        summary.add(f"{name}_max_step_over_training", analysis.max_step(run) / largest_training_step)
+        summary.add(f"{name}_leap", leap_over_training(exp, run, switch, (before, after)), "<= 1.5",
                     lambda v: v <= 1.5)
     return summary.rows
 
@@ -279,10 +325,11 @@ def gait_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
             run = exp.normalized(scenario)[0]
             level = exp.generated[scenario]["level"][0]
             levels_up[scenario] = summary.add(f"{scenario}_switch_level",
-                                              analysis.switch_level(level, exp.labels(run), source, target))
+                                              analysis.switch_level(level, exp.labels(run), source, target,
+                                                                    fraction=STAY_FRACTION))
     if len(levels_up) == 2:
         summary.add("hysteresis_width", analysis.hysteresis_width(levels_up["ramp_up"], levels_up["ramp_down"]),
-                    ">= 0.05", lambda v: v >= 0.05)
+                    ">= 0.1", lambda v: v >= 0.1)
     if "bifurcation_sweep" in exp.generated:
         table = sweep_table(exp)
         tables["bifurcation_sweep"] = table
@@ -307,6 +354,7 @@ def gait_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
 def bend_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
     """How far each bend scenario gets into the bend, and that it ends running (thesis 5.4)."""
     summary = Summary()
+    tables: dict[str, pd.DataFrame] = {}
     deepest_index, deepest = analysis.deepest_pose(exp.training, exp.clip_index, exp.clip_names.index("bend"))
     summary.add("bend_deepest_training_frame", deepest_index)
     rows = []
@@ -324,7 +372,7 @@ def bend_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
                      "run_last_second_fraction": analysis.fraction_labelled(labels, "run",
                                                                             slice(-int(exp.fps), None))})
         summary.add(f"{scenario}_closest_to_deepest", closest,
-                    "<= 0.5" if scenario == "bend_complete" else "", (lambda v: v <= 0.5)
+                    f"<= {BEND_REACH}" if scenario == "bend_complete" else "", (lambda v: v <= BEND_REACH)
                     if scenario == "bend_complete" else None)
         summary.add(f"{scenario}_frames_in_bend", rows[-1]["frames_in_bend"])
         summary.add(f"{scenario}_walk_before_fraction", rows[-1]["walk_before_fraction"], ">= 0.9",
@@ -335,16 +383,55 @@ def bend_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
         closest = [row["closest_to_deepest"] for row in rows]
         summary.add("bend_order_complete_mid_early", float(closest[0] < closest[1] < closest[2]),
                     "1 (complete < mid < early)", lambda v: v == 1.0)
+    if "bend_from_every_phase" in exp.generated:
+        tables["bend_from_every_phase"] = every_phase_table(exp, deepest)
+        summary.rows.extend(every_phase_rows(tables["bend_from_every_phase"]))
     if "bend_hold" in exp.generated:
         at_rest, step = analysis.comes_to_rest(exp.normalized("bend_hold")[0], tail_frames=int(exp.fps))
         summary.add("bend_hold_tail_max_step", step)
         summary.add("bend_hold_comes_to_rest", float(at_rest), "1 (a fixed point)", lambda v: v == 1.0)
-    tables = {"bend": pd.DataFrame(rows), "summary": summary.table()}
+    tables["bend"] = pd.DataFrame(rows)
+    tables["summary"] = summary.table()
     return tables
+
+
+# A bend run reaches the bend when it comes this close (RMS over all channels) to the
+# deepest training bend pose; the share of the phase runs that must reach it.
+BEND_REACH = 0.5
+EVERY_PHASE_SHARE = 0.9
+
+
+def every_phase_table(exp: Experiment, deepest: np.ndarray, scenario: str = "bend_from_every_phase") -> pd.DataFrame:
+    """One row per run of the bend entered from every walk phase: its switch frame, how
+    close it gets to the deepest bend pose, and whether it ends running."""
+    motion = exp.generated[scenario]["motion"]
+    rows = []
+    for number, run in enumerate(exp.normalized(scenario)):
+        switch = int(np.flatnonzero(motion[number] == "bend")[0])
+        closest, frame = analysis.closest_approach(run, deepest)
+        rows.append({"run": number, "bend_start_frame": switch, "closest_to_deepest": closest,
+                     "closest_frame": frame,
+                     "run_last_second_fraction": analysis.fraction_labelled(exp.labels(run), "run",
+                                                                            slice(-int(exp.fps), None))})
+    return pd.DataFrame(rows)
+
+
+def every_phase_rows(table: pd.DataFrame) -> list[dict[str, Any]]:
+    """How many of the phase runs reach the bend and how many end running."""
+    summary = Summary()
+    runs = len(table)
+    summary.add("bend_from_every_phase_runs", runs)
+    summary.add("bend_from_every_phase_reached", int(np.sum(table["closest_to_deepest"] <= BEND_REACH)),
+                f">= {EVERY_PHASE_SHARE:.0%} of {runs}", lambda v: v >= EVERY_PHASE_SHARE * runs)
+    summary.add("bend_from_every_phase_closest_max", table["closest_to_deepest"].max())
+    summary.add("bend_from_every_phase_end_running", int(np.sum(table["run_last_second_fraction"] >= 0.9)),
+                f"all {runs}", lambda v: v == runs)
+    return summary.rows
 
 
 ANALYSES.extend([
     (gait_metrics, ("walk_to_run", "run_to_walk", "ramp_up", "ramp_down", "transitions_stochastic",
                     "bifurcation_sweep")),
-    (bend_metrics, ("bend_complete", "bend_interrupted_mid", "bend_interrupted_early", "bend_hold")),
+    (bend_metrics, ("bend_complete", "bend_interrupted_mid", "bend_interrupted_early", "bend_hold",
+                    "bend_from_every_phase")),
 ])

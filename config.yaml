@@ -100,6 +100,17 @@ experiments:
     sweeps:
       control_units: [1, 2, 5, 10, 20, 50]
     scenarios:
+      # each gait held 10 s from its own clip: the second half is the gait's steady cycle,
+      # the reference of the complete transition (3 s of walk from the clip's start are
+      # still 0.45-0.75 away from where the walk settles, so they cannot serve)
+      walk_held:
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 10}
+      run_held:
+        start: run
+        schedule:
+          - {hold: run, seconds: 10}
       walk_to_run:
         start: walk
         schedule:

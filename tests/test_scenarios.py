@@ -107,7 +107,8 @@ def test_control_unit_variants(config):
     assert list(variants) == [f"walk_run_units{k}" for k in sizes]
     assert variants["walk_run_units50"]["crbm"]["hidden"] == 50
     assert variants["walk_run_units50"]["experiment"] == "walk_run_units50"
-    assert set(variants["walk_run_units5"]["scenarios"]) == {"walk_to_run", "run_to_walk", "ramp_up", "ramp_down"}
+    assert set(variants["walk_run_units5"]["scenarios"]) == {"walk_held", "run_held", "walk_to_run", "run_to_walk",
+                                                             "ramp_up", "ramp_down"}
 
 
 def test_bend_from_every_phase_steps_the_switch_through_one_cycle(config):

@@ -13,6 +13,8 @@ experiments:
       left_leg_shift: {seconds: 4}
   walk_run:
     scenarios:
+      walk_held: {schedule: [{hold: walk, seconds: 1}]}
+      run_held: {schedule: [{hold: run, seconds: 1}]}
       walk_to_run: {schedule: [{hold: walk, seconds: 1}, {hold: run, seconds: 1.5}]}
       run_to_walk: {schedule: [{hold: run, seconds: 1}, {hold: walk, seconds: 1.5}]}
       ramp_up: {schedule: [{hold: walk, seconds: 0.5}, {ramp: run, seconds: 1}, {hold: run, seconds: 1}]}
@@ -25,3 +27,4 @@ experiments:
       bend_interrupted_mid: {schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 0.5}, {hold: run, seconds: 1.5}]}
       bend_interrupted_early: {schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 0.25}, {hold: run, seconds: 1.5}]}
       bend_hold: {schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 1.5}]}
+      bend_from_every_phase: {runs: 4, schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 0.5}, {hold: run, seconds: 1}]}

@@ -98,7 +98,7 @@ def config_sha256(section: dict[str, Any]) -> str:
 
 
 # The scenarios a control-unit sweep variant generates: what its table reports.
-SWEEP_SCENARIOS = ("walk_to_run", "run_to_walk", "ramp_up", "ramp_down")
+SWEEP_SCENARIOS = ("walk_held", "run_held", "walk_to_run", "run_to_walk", "ramp_up", "ramp_down")
 
 
 def control_unit_variants(section: dict[str, Any]) -> dict[str, dict[str, Any]]:

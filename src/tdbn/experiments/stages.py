@@ -208,8 +208,10 @@ def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: lis
 
 
 SWEEP_METRICS = ("walk_to_run_transition_frames", "run_to_walk_transition_frames",
+                 "walk_to_run_complete_frames", "run_to_walk_complete_frames",
                  "walk_to_run_settle_frames", "run_to_walk_settle_frames",
                  "walk_to_run_max_step_over_training", "run_to_walk_max_step_over_training",
+                 "walk_to_run_leap", "run_to_walk_leap",
                  "ramp_up_switch_level", "ramp_down_switch_level", "hysteresis_width")
 
 

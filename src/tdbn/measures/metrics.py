@@ -212,7 +212,8 @@ LEAP_FRAMES = 40
 def held_cycle(exp: Experiment, gait: str) -> np.ndarray | None:
     """(P, D) the gait's own steady cycle as the model generates it held in that gait:
     the second half of the longest first segment holding ``gait`` from its own clip
-    (e.g. run_to_walk's three seconds of running for walk_to_run), None if no scenario has one."""
+    (the shipped ``walk_held`` and ``run_held`` hold 10 s; else e.g. run_to_walk's three
+    seconds of running for walk_to_run), None if no scenario has one."""
     best, cycle = 0, None
     for name, artifact in exp.generated.items():
         spec = _spec(exp, name)

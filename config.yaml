@@ -90,8 +90,11 @@ experiments:
     # One control unit, trained harder than the walk's CRBM: the size of the control
     # layer is a gain on the gait parameter. 20 units (the thesis's count) switch in one
     # leap (a frame-to-frame change 1.5x the largest in training) with almost no
-    # hysteresis; 1 unit switches smoothly in under 0.5 s with a wide hysteresis and a
-    # bistable range. The sweep below measures it (see the issue notes for the numbers).
+    # hysteresis; 1 unit switches smoothly (the label in under 0.5 s) with a wide
+    # hysteresis and a bistable range, but the complete transition takes 19-27 frames
+    # walk -> run and 40-51 run -> walk over seeds 0-4; 2 units (trained 1000 epochs)
+    # complete both in 16-22 frames but lose the bistable range (issue 10 notes).
+    # The sweep below measures it (see the issue notes for the numbers).
     crbm:
       hidden: 1
       learning_rate: 0.003

@@ -121,8 +121,11 @@ experiments:
     # One control unit, trained harder than the walk's CRBM: the size of the control
     # layer is a gain on the gait parameter. 20 units (the thesis's count) switch in one
     # leap (a frame-to-frame change 1.5x the largest in training) with almost no
-    # hysteresis; 1 unit switches smoothly in under 0.5 s with a wide hysteresis and a
-    # bistable range. The sweep below measures it (see the issue notes for the numbers).
+    # hysteresis; 1 unit switches smoothly (the label in under 0.5 s) with a wide
+    # hysteresis and a bistable range, but the complete transition takes 19-27 frames
+    # walk -> run and 40-51 run -> walk over seeds 0-4; 2 units (trained 1000 epochs)
+    # complete both in 16-22 frames but lose the bistable range (issue 10 notes).
+    # The sweep below measures it (see the issue notes for the numbers).
     crbm:
       hidden: 1
       learning_rate: 0.003
@@ -131,6 +134,17 @@ experiments:
     sweeps:
       control_units: [1, 2, 5, 10, 20, 50]
     scenarios:
+      # each gait held 10 s from its own clip: the second half is the gait's steady cycle,
+      # the reference of the complete transition (3 s of walk from the clip's start are
+      # still 0.45-0.75 away from where the walk settles, so they cannot serve)
+      walk_held:
+        start: walk
+        schedule:
+          - {hold: walk, seconds: 10}
+      run_held:
+        start: run
+        schedule:
+          - {hold: run, seconds: 10}
       walk_to_run:
         start: walk
         schedule:
@@ -225,6 +239,16 @@ experiments:
           - {hold: walk, seconds: 3}
           - {hold: bend, seconds: 0.1}
           - {hold: run, seconds: 4}
+      # the bend entered from every walk phase: run r switches P*r/48 frames after run 0
+      # (P the training walk period), so the last segment runs 3 s to 3 s + P
+      bend_from_every_phase:
+        runs: 48
+        start: walk
+        phase_steps: {cycle: walk}
+        schedule:
+          - {hold: walk, seconds: 3}
+          - {hold: bend, seconds: 2.5}
+          - {hold: run, seconds: 3}
       # the bend control held: the bend has an ending, so a fixed point, not a cycle
       bend_hold:
         start: walk

@@ -5,6 +5,7 @@
 defaults:
   rbm: {epochs: 20}
   crbm: {epochs: 5}
+# walk_run and three_motions set their own CRBM epochs (300, 600), which beat the defaults
 experiments:
   walk:
     scenarios:
@@ -17,7 +18,10 @@ experiments:
       perturbed: {runs: 8, seconds: 1}
       left_leg_shift: {seconds: 4}
   walk_run:
+    crbm: {epochs: 5}
     scenarios:
+      walk_held: {schedule: [{hold: walk, seconds: 1}]}
+      run_held: {schedule: [{hold: run, seconds: 1}]}
       walk_to_run: {schedule: [{hold: walk, seconds: 1}, {hold: run, seconds: 1.5}]}
       run_to_walk: {schedule: [{hold: run, seconds: 1}, {hold: walk, seconds: 1.5}]}
       ramp_up: {schedule: [{hold: walk, seconds: 0.5}, {ramp: run, seconds: 1}, {hold: run, seconds: 1}]}
@@ -25,8 +29,10 @@ experiments:
       transitions_stochastic: {schedule: [{hold: walk, seconds: 1}, {hold: run, seconds: 1.5}]}
       bifurcation_sweep: {seconds: 1.5, sweep: {levels: {start: 0.0, stop: 1.0, num: 3}, starts: [walk, run]}}
   three_motions:
+    crbm: {epochs: 5}
     scenarios:
       bend_complete: {schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 1}, {hold: run, seconds: 1.5}]}
       bend_interrupted_mid: {schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 0.5}, {hold: run, seconds: 1.5}]}
       bend_interrupted_early: {schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 0.25}, {hold: run, seconds: 1.5}]}
       bend_hold: {schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 1.5}]}
+      bend_from_every_phase: {runs: 4, schedule: [{hold: walk, seconds: 1}, {hold: bend, seconds: 0.5}, {hold: run, seconds: 1}]}

@@ -214,15 +214,22 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
     data = artifacts.read_artifact(data_path, "data")
     rbm, crbm = load_model(crbm_path, rbm_path)
     states = data["normalized"] if rbm is None else artifacts.read_artifact(hidden_path, "hidden")["hidden"]
+    spec = section["scenarios"][scenario]
+    clip_names = list(data["clip_names"])
+    period_frames = None
+    if "phase_steps" in spec and spec["phase_steps"]["cycle"] in clip_names:
+        from tdbn.measures import analysis
+
+        cycle = data["normalized"][data["clip_index"] == clip_names.index(spec["phase_steps"]["cycle"])]
+        period_frames = analysis.estimate_period(cycle, section["fps"]) * section["fps"]
     seeds = scenario_seed(section["seed"], scenario).spawn(2)
     rng_start, rng_run = (np.random.default_rng(s) for s in seeds)
-    clip_names = list(data["clip_names"])
     try:
-        compiled = compile_scenario(scenario, section["scenarios"][scenario], section)
+        compiled = compile_scenario(scenario, spec, section, period_frames)
         past = initial_past(states, data["clip_index"], clip_names, compiled, crbm.order, rng_start,
                             clip=rbm is not None)
     except (ScenarioError, DatasetError) as exc:
-        raise setting_error(section, f"scenarios.{scenario}", section["scenarios"][scenario], str(exc)) from exc
+        raise setting_error(section, f"scenarios.{scenario}", spec, str(exc)) from exc
     control = None if compiled.control.shape[2] == 0 else np.swapaxes(compiled.control, 0, 1)
 
     def engine() -> Generator:
@@ -230,7 +237,7 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
                          gibbs_iterations=section["generate"]["gibbs_iterations"], random_state=rng_run)
 
     extra: dict[str, Any] = {}
-    attrs: dict[str, Any] = {}
+    attrs: dict[str, Any] = {} if period_frames is None else {"phase_period_frames": period_frames}
     clamp_schedule = None
     if "replay" in compiled.spec:
         # An unperturbed reference run, then the same run with one part replayed from it late.
@@ -295,8 +302,10 @@ def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: lis
 
 
 SWEEP_METRICS = ("walk_to_run_transition_frames", "run_to_walk_transition_frames",
+                 "walk_to_run_complete_frames", "run_to_walk_complete_frames",
                  "walk_to_run_settle_frames", "run_to_walk_settle_frames",
                  "walk_to_run_max_step_over_training", "run_to_walk_max_step_over_training",
+                 "walk_to_run_leap", "run_to_walk_leap",
                  "ramp_up_switch_level", "ramp_down_switch_level", "hysteresis_width")
 
 

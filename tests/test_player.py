@@ -44,9 +44,7 @@ from tdbn.render.player import (
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config.yaml"
 STAGES = ("data", "hidden", "rbm", "crbm")
-# walk_run and three_motions set their own CRBM epochs, which beat the defaults
-TINY = {"defaults": {"rbm": {"epochs": 20}, "crbm": {"epochs": 5}},
-        "experiments": {name: {"crbm": {"epochs": 5}} for name in ("walk_run", "three_motions")}}
+TINY = {"defaults": {"rbm": {"epochs": 20}, "crbm": {"epochs": 5}}}
 
 
 # ----------------------------------------------------------------------------- fixtures

@@ -86,7 +86,7 @@ def test_tdbn_matches_the_reference_recursion(toy):
         np.testing.assert_allclose(filled[5:, missing], expected[5:, missing], rtol=1e-10, atol=1e-10)
 
 
-@pytest.mark.parametrize("method", list(F.METHODS))
+@pytest.mark.parametrize("method", [m for m in F.METHODS if m != "visible_crbm"])  # its own test below
 def test_observed_channels_and_earlier_frames_come_out_exactly(toy, method):
     model, observed = toy
     missing = np.isin(PARTS_OF_VISIBLE, [0, 2])
@@ -317,3 +317,41 @@ def test_fill_figure_draws_truth_and_each_method_per_channel():
     np.testing.assert_array_equal(axes[0].get_lines()[1].get_ydata(), truth[40:, 0] * 0.6)
     again = fill_figure(truth, filled, ["rfemur.rx", "rfemur.ry"], 40, fps=40.0, title="t")
     assert render_png(fig) == render_png(again)
+
+
+@pytest.fixture(scope="module")
+def visible_walk_model(tmp_path_factory, cmu_root) -> Path:
+    """The baseline (``model: visible_crbm``) trained on 02_01 with the walk's shipped settings: data.h5, crbm.h5."""
+    from tdbn.experiments import stages
+
+    section = experiment_section(load_config(REPO / "config.yaml"), "walk")
+    section["model"] = "visible_crbm"
+    folder = tmp_path_factory.mktemp("results") / "walk_visible_crbm"
+    stages.preprocess(section, cmu_root, folder / "data.h5")
+    stages.train_crbm(section, folder / "data.h5", None, folder / "crbm.h5")
+    return folder
+
+
+def test_visible_crbm_fills_in_from_its_own_conditionals(visible_walk_model, walk_model, cmu_root):
+    """The baseline's recursion: observed channels and the frames before the gap untouched, the
+    gap filled from the Gaussian mean given the frame and the past; the TDBN folder is refused."""
+    model = load_experiment(visible_walk_model)
+    assert model.rbm is None and model.hidden is None
+    subject = cmu_root / "subjects" / "02"
+    observed = F.read_motion(subject / "02.asf", subject / "02_02.amc", model)
+    missing = F.missing_channels(model.channels, "right_leg")
+    filled = F.fill(model, observed, missing, 40, "visible_crbm", {"iterations": 5})
+    assert filled[:40].tobytes() == observed[:40].tobytes()
+    assert filled[:, ~missing].tobytes() == observed[:, ~missing].tobytes()
+    assert np.isfinite(filled).all() and not np.allclose(filled[40:, missing], observed[40:, missing])
+    # one alternation by hand on the first missing frame
+    crbm, frames = model.crbm, model.normalize(observed)
+    past = frames[40 - crbm.order : 40][::-1][None]
+    dynamic = crbm.dynamic_bias(past)
+    frame = frames[40:41].copy()
+    frame[:, missing] = dynamic[:, missing]
+    frame[:, missing] = crbm.visible_probability(crbm.top_probability(frame, past=past), dynamic)[:, missing]
+    one = F.fill(model, observed, missing, 40, "visible_crbm", {"iterations": 1})
+    np.testing.assert_allclose(model.normalize(one)[40, missing], frame[0, missing], rtol=0, atol=1e-12)
+    with pytest.raises(F.FillError, match="visible CRBM's folder"):
+        F.fill(load_experiment(walk_model), observed, missing, 40, "visible_crbm")

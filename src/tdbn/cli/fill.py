@@ -3,7 +3,7 @@
 ``tdbn.cli`` registers them with ``add_fill(subparsers)`` and ``add_fill_table(subparsers)``.
 
     python -m tdbn fill --model results/walk --asf 02.asf --amc 02_02.amc --missing right_leg \\
-        [--from-frame 40] [--method tdbn|nearest|scaled_nearest] [--iterations 5] [--mode mean_field|gibbs] \\
+        [--from-frame 40] [--method tdbn|nearest|scaled_nearest|visible_crbm] [--iterations 5] [--mode mean_field|gibbs] \\
         [--seed 0] [--chains 1] -o OUT.h5 [--amc-out OUT.amc] [--bvh-out OUT.bvh]
     python -m tdbn fill-table --model results/walk --filled results/walk/fill/*/*.h5 \\
         --output results/walk/fill/metrics.csv [--figure results/walk/fill/right_hip.png]

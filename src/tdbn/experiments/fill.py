@@ -54,8 +54,15 @@ settings) -> (T - N, M)`` degrees of the ``M`` missing channels):
 ``scaled_nearest``
     The same in the model's normalised units.
 
-The visible CRBM of the studies has no RBM: it would enter :data:`METHODS` as one more
-function of the same signature, clamping ``z_o`` and alternating its own conditionals.
+``visible_crbm`` (:func:`fill_visible_crbm`)
+    The baseline CRBM of the studies on the angles themselves (``--model`` its folder,
+    e.g. ``results/studies/ablations/visible_crbm/seed0/walk``), as Taylor et al. fill in:
+    per frame, from ``z_m`` = the dynamic mean's missing channels, ``K`` times::
+
+        h     = sigmoid(c*_t + [z_o, z_m] W)        hidden given the frame and the past
+        z_m   = (a*_t + W h)_m                      missing channels from the Gaussian mean
+
+    with ``z_o`` clamped; the filled frame becomes the past.
 
 Metrics (:func:`fill_metrics`, over the missing channels and frames ``N .. T-1``): the
 RMS error in degrees, and the cumulative error ``sum_t mean_m (z_filled - z_true)^2``
@@ -170,6 +177,29 @@ def fill_tdbn(model: TrainedExperiment, observed: np.ndarray, missing: np.ndarra
     return filled * model.data["std"][missing] + model.data["mean"][missing]
 
 
+def fill_visible_crbm(model: TrainedExperiment, observed: np.ndarray, missing: np.ndarray, from_frame: int,
+                      settings: Mapping[str, Any]) -> np.ndarray:
+    """The visible CRBM's fill-in (see the module docstring); mean field, ``iterations`` alternations."""
+    if model.rbm is not None:
+        raise FillError(f"--model {model.folder}: a TDBN; --method visible_crbm needs a visible CRBM's folder "
+                        f"(e.g. results/studies/ablations/visible_crbm/seed0/walk)")
+    crbm, iterations = model.crbm, int(settings["iterations"])
+    order = crbm.autoregressive_.shape[0]
+    frames = model.normalize(observed)
+    past = frames[from_frame - order : from_frame][::-1][None].copy()  # (1, order, D), t-1 first
+    filled = np.empty((len(frames) - from_frame, int(missing.sum())))
+    for row, t in enumerate(range(from_frame, len(frames))):
+        dynamic = crbm.dynamic_bias(past)
+        frame = frames[t : t + 1].copy()
+        frame[:, missing] = dynamic[:, missing]
+        for _ in range(iterations):
+            hidden = crbm.top_probability(frame, past=past)
+            frame[:, missing] = crbm.visible_probability(hidden, dynamic)[:, missing]
+        filled[row] = frame[0, missing]
+        past = np.concatenate([frame[:, None], past[:, :-1]], axis=1)
+    return filled * model.data["std"][missing] + model.data["mean"][missing]
+
+
 def _nearest(training: np.ndarray, frames: np.ndarray, missing: np.ndarray) -> np.ndarray:
     """Index of the training row nearest each frame in the observed channels (first on ties)."""
     observed = ~missing
@@ -193,7 +223,8 @@ def fill_scaled_nearest(model: TrainedExperiment, observed: np.ndarray, missing:
 
 
 Method = Callable[[TrainedExperiment, np.ndarray, np.ndarray, int, Mapping[str, Any]], np.ndarray]
-METHODS: dict[str, Method] = {"tdbn": fill_tdbn, "nearest": fill_nearest, "scaled_nearest": fill_scaled_nearest}
+METHODS: dict[str, Method] = {"tdbn": fill_tdbn, "nearest": fill_nearest, "scaled_nearest": fill_scaled_nearest,
+                              "visible_crbm": fill_visible_crbm}
 
 
 def fill(model: TrainedExperiment, observed: np.ndarray, missing: np.ndarray, from_frame: int,

@@ -104,6 +104,11 @@ def test_no_work_done_twice(config):
     changed["generate"]["gibbs_iterations"] = 2
     other = stage_keys(changed)
     assert other["crbm.h5"] == keys["crbm.h5"] and other["generated/walk_long.h5"] != keys["generated/walk_long.h5"]
+    # the root's motion learned as visibles (walk_root) is other data, so every artefact is its own
+    assert all(owner == "walk_root" for owner in owners["walk_root"].values())
+    rooted = copy.deepcopy(walk)
+    rooted["root"] = "velocity"
+    assert all(stage_keys(rooted)[name] != key for name, key in keys.items())
 
 
 def test_tables_hold_every_row_and_summarise_seeds(tmp_path):

@@ -179,6 +179,11 @@ def _sha(value: Any) -> str:
     return config_sha256({"value": value})
 
 
+# Keys of an experiment's section that no setting of data.h5 depends on (the control's
+# width, crbm.hidden, is added back): the later stages' settings, the seed and the labels.
+LATER_STAGE_KEYS = frozenset({"cell", "experiment", "seed", "model", "rbm", "crbm", "generate", "scenarios", "sweeps"})
+
+
 def stage_keys(section: dict[str, Any]) -> dict[str, str]:
     """SHA-256 of the settings that make each artefact of ``section``.
 
@@ -188,8 +193,10 @@ def stage_keys(section: dict[str, Any]) -> dict[str, str]:
     The experiment's name, the study labels and unrelated scenarios are not part of it.
     """
     model, seed = model_of(section), section["seed"]
-    keys = {"data.h5": _sha(["data", section["clips"], section["control"], section["crbm"]["hidden"],
-                             section["fps"]])}
+    # data.h5 depends on every setting but those of the later stages and the labels: a new
+    # key of the experiment (e.g. `root`) then splits the data rather than sharing it wrongly
+    data_settings = {key: value for key, value in section.items() if key not in LATER_STAGE_KEYS}
+    keys = {"data.h5": _sha(["data", data_settings, section["crbm"]["hidden"]])}
     if model == "tdbn":
         keys["rbm.h5"] = _sha(["rbm", keys["data.h5"], section["rbm"], seed])
         keys["hidden.h5"] = _sha(["hidden", keys["rbm.h5"]])

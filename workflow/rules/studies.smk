@@ -27,7 +27,9 @@ rule study_tables:
     wildcard_constraints:
         study="|".join(STUDIES) or "^$",
     params:
-        config=lambda wildcards: canonical_json(config),
+        # in the config's own order (not canonical_json's sorted keys): the order of the
+        # studies decides which cell owns a shared artefact, as in SECTIONS
+        config=lambda wildcards: json.dumps(config, separators=(",", ":")),
     log:
         "results/logs/studies/{study}.log",
     benchmark:

@@ -226,7 +226,8 @@ def load_schema() -> dict:
 
 def all_sections(config: dict[str, Any], schema: dict | None = None) -> dict[str, dict[str, Any]]:
     """Every section the DAG builds, in ownership order: the experiments, their control-unit
-    sweep variants, then every study cell. The first of equal artefacts owns the file."""
+    sweep variants, then every study cell (studies in the config's order). The first of
+    equal artefacts owns the file, so callers must keep the config's key order."""
     sections = {name: experiment_section(config, name) for name in config["experiments"]}
     for name in list(sections):
         sections.update(control_unit_variants(sections[name]))

@@ -92,8 +92,11 @@ def test_no_work_done_twice(config):
     assert {units1[name] for name in ("data.h5", "rbm.h5", "hidden.h5", "crbm.h5")} == {"walk_run"}
     assert units1["generated/walk_to_run.h5"] == "walk_run"
     assert units1["metrics"] == "walk_run_units1"
-    # the ablation's 5 units at seed 0 share the sweep's variant's model
+    # the ablation's 5 units at seed 0 share the sweep's variant's model; every size shares
+    # walk_run's RBM (it sees the angles, not the control)
     assert owners["studies/ablations/units5/seed0/walk_run"]["crbm.h5"] == "walk_run_units5"
+    assert owners["walk_run_units5"]["data.h5"] == "walk_run_units5"
+    assert owners["walk_run_units5"]["rbm.h5"] == owners["walk_run_units5"]["hidden.h5"] == "walk_run"
     # a visible CRBM has no RBM, and its CRBM is its own
     visible = owners["studies/ablations/visible_crbm/seed0/walk"]
     assert "rbm.h5" not in visible and visible["crbm.h5"] == "studies/ablations/visible_crbm/seed0/walk"

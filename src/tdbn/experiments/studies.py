@@ -191,9 +191,11 @@ def stage_keys(section: dict[str, Any]) -> dict[str, str]:
     keys = {"data.h5": _sha(["data", section["clips"], section["control"], section["crbm"]["hidden"],
                              section["fps"]])}
     if model == "tdbn":
-        keys["rbm.h5"] = _sha(["rbm", keys["data.h5"], section["rbm"], seed])
+        # the RBM sees the angles alone, not the control columns (crbm.hidden wide)
+        frames = _sha(["frames", section["clips"], section["fps"]])
+        keys["rbm.h5"] = _sha(["rbm", frames, section["rbm"], seed])
         keys["hidden.h5"] = _sha(["hidden", keys["rbm.h5"]])
-        below = keys["hidden.h5"]
+        below = _sha([keys["data.h5"], keys["hidden.h5"]])
     else:
         below = keys["data.h5"]
     keys["crbm.h5"] = _sha(["crbm", model, below, section["crbm"], seed])

@@ -198,9 +198,11 @@ def stage_keys(section: dict[str, Any]) -> dict[str, str]:
     data_settings = {key: value for key, value in section.items() if key not in LATER_STAGE_KEYS}
     keys = {"data.h5": _sha(["data", data_settings, section["crbm"]["hidden"]])}
     if model == "tdbn":
-        keys["rbm.h5"] = _sha(["rbm", keys["data.h5"], section["rbm"], seed])
+        # the RBM sees the angles alone, not the control columns (crbm.hidden wide)
+        frames = _sha(["frames", section["clips"], section["fps"]])
+        keys["rbm.h5"] = _sha(["rbm", frames, section["rbm"], seed])
         keys["hidden.h5"] = _sha(["hidden", keys["rbm.h5"]])
-        below = keys["hidden.h5"]
+        below = _sha([keys["data.h5"], keys["hidden.h5"]])
     else:
         below = keys["data.h5"]
     keys["crbm.h5"] = _sha(["crbm", model, below, section["crbm"], seed])
@@ -233,7 +235,8 @@ def load_schema() -> dict:
 
 def all_sections(config: dict[str, Any], schema: dict | None = None) -> dict[str, dict[str, Any]]:
     """Every section the DAG builds, in ownership order: the experiments, their control-unit
-    sweep variants, then every study cell. The first of equal artefacts owns the file."""
+    sweep variants, then every study cell (studies in the config's order). The first of
+    equal artefacts owns the file, so callers must keep the config's key order."""
     sections = {name: experiment_section(config, name) for name in config["experiments"]}
     for name in list(sections):
         sections.update(control_unit_variants(sections[name]))

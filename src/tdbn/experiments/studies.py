@@ -199,7 +199,7 @@ def stage_keys(section: dict[str, Any]) -> dict[str, str]:
     keys = {"data.h5": _sha(["data", data_settings, section["crbm"]["hidden"]])}
     if model == "tdbn":
         # the RBM sees the angles alone, not the control columns (crbm.hidden wide)
-        frames = _sha(["frames", section["clips"], section["fps"]])
+        frames = _sha(["frames", {key: value for key, value in data_settings.items() if key != "control"}])
         keys["rbm.h5"] = _sha(["rbm", frames, section["rbm"], seed])
         keys["hidden.h5"] = _sha(["hidden", keys["rbm.h5"]])
         below = _sha([keys["data.h5"], keys["hidden.h5"]])

@@ -283,6 +283,16 @@ studies:
       units20: {experiments: [walk_run], crbm.hidden: 20}
       units50: {experiments: [walk_run], crbm.hidden: 50}
     seeds: [0, 1, 2, 3, 4]
+  # The thesis's own settings beside the shipped ones (`snakemake study_thesis`): where the
+  # shipped config departs from them (above, per experiment) the claims show the difference.
+  thesis:
+    experiments: [walk, walk_run, three_motions]
+    variants:
+      thesis_walk: {experiments: [walk], generate.gibbs_iterations: 10}
+      thesis_gait: {experiments: [walk_run], crbm.hidden: 20, crbm.learning_rate: 0.001, crbm.epochs: 100}
+      thesis_bend: {experiments: [three_motions], crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
+                    crbm.epochs: 100, crbm.cd_k: 1}
+    seeds: [0, 1, 2, 3, 4]
 
 # Filling in missing joints (Taylor, Hinton and Roweis 2006), per trained experiment:
 # another walk of subject 2 with each part missing from `from_frame` (model rate) to the

@@ -162,8 +162,8 @@ def test_ablations_study_on_the_smoke_overlay(tmp_path, cmu_root):
     # seed 0 of shipped is the default DAG's experiment, exactly
     default = pd.read_csv(tmp_path / "results/walk/metrics/summary.csv", dtype={"target": str})
     shipped0 = claims[(claims["variant"] == "shipped") & (claims["seed"] == 0)].reset_index(drop=True)
-    pd.testing.assert_frame_equal(shipped0[["metric", "value", "target", "ok"]].fillna(""),
-                                  default.fillna(""), check_dtype=False)
+    pd.testing.assert_frame_equal(shipped0[["metric", "value", "target", "ok"]].astype(str),
+                                  default.astype(str))
     shipped1 = claims[(claims["variant"] == "shipped") & (claims["seed"] == 1)]
     assert not (shipped1["value"].to_numpy() == shipped0["value"].to_numpy()).all()  # seeds differ
     summary = pd.read_csv(study / "summary.csv")

@@ -141,7 +141,7 @@ def test_provenance_chain(smoke_runs):
         elif path.parent.name == "generated":
             assert names == {"data.h5", "rbm.h5", "hidden.h5", "crbm.h5"}
         elif path.parent.parent.name == "fill":
-            assert names == {"data.h5", "rbm.h5", "crbm.h5", "02.asf", "02_02.amc"}, (path, names)
+            assert names == {"data.h5", "hidden.h5", "rbm.h5", "crbm.h5", "02.asf", "02_02.amc"}, (path, names)
         for input_path, digest in inputs.items():
             resolved = Path(input_path) if Path(input_path).is_absolute() else workdir / input_path
             assert artifacts.sha256_file(resolved) == digest, f"{path}: input {input_path} changed"

@@ -8,6 +8,7 @@ rule fill_in:
         unpack(fill_motion),
         data="results/{experiment}/data.h5",
         rbm="results/{experiment}/rbm.h5",
+        hidden="results/{experiment}/hidden.h5",
         crbm="results/{experiment}/crbm.h5",
     output:
         "results/{experiment}/fill/{part}/{method}.h5",
@@ -32,6 +33,7 @@ rule fill_in_table:
     input:
         data="results/{experiment}/data.h5",
         rbm="results/{experiment}/rbm.h5",
+        hidden="results/{experiment}/hidden.h5",
         crbm="results/{experiment}/crbm.h5",
         filled=filled_files,
     output:

@@ -266,7 +266,7 @@ def test_walk_model_fills_02_02_better_than_the_mean_pose_and_the_baselines_on_t
     for part in ("right_leg", "upper_body"):
         missing = F.missing_channels(model.channels, part)
         rms = {m: F.fill_metrics(model, truth, F.fill(model, truth, missing, 40, m), missing, 40)["rms_degrees"]
-               for m in F.METHODS}
+               for m in ("tdbn", "nearest", "scaled_nearest")}  # a TDBN folder: not the visible CRBM's method
         mean_pose = truth.copy()
         mean_pose[40:, missing] = model.data["mean"][missing]
         assert rms["tdbn"] < 0.7 * F.fill_metrics(model, truth, mean_pose, missing, 40)["rms_degrees"], part

@@ -223,8 +223,10 @@ def test_stage_killed_while_writing_leaves_nothing_and_is_remade(cmu_root, tmp_p
             for leftover in leftovers:
                 leftover.unlink()
         else:
-            # SIGTERM (scancel's, timeout's) leaves through the cleanup: not even the temporary file
-            assert process.returncode == 128 + signal.SIGTERM
+            # SIGTERM (scancel's, timeout's) leaves through the cleanup: not even the temporary file.
+            # It exits 143, or 1 when the SystemExit lands inside h5py's write, which reports it
+            # as its own error (seen once in CI): either way it failed and left nothing
+            assert process.returncode in (1, 128 + signal.SIGTERM), process.returncode
             assert not leftovers, leftovers
     # the rule's own output, killed the same way through Snakemake, is remade by the next run
     target = results / "generated" / "walk_to_run.h5"

@@ -151,7 +151,7 @@ def test_snakemake_stops_at_dag_start_on_a_bad_study(tmp_path, cmu_root):
 def test_ablations_study_on_the_smoke_overlay(tmp_path, cmu_root):
     """CI's run of `snakemake study_ablations` (smoke overlay, walk, seeds 0 and 1)."""
     from tdbn import artifacts
-    from tests.test_pipeline import snakemake
+    from test_pipeline import snakemake
 
     overlay = REPO / "tests" / "config" / "studies_smoke.yaml"
     # about 110 short jobs: 2 minutes on an idle 2-core machine, far longer on a loaded one

@@ -287,9 +287,15 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
 
 def analyse(section: dict[str, Any], data_path: str | Path, generated_paths: list[str | Path],
             output_dir: str | Path, asf_path: str | Path | None = None) -> Path:
-    """``data.h5`` + ``generated/*.h5`` (+ the ASF) -> ``metrics/<table>.csv`` (written whole, then renamed)."""
-    from tdbn.measures.metrics import Experiment, analyse as analyse_tables
+    """``data.h5`` + ``generated/*.h5`` (+ the ASF) -> ``metrics/<table>.csv`` (written whole, then renamed).
 
+    Without ``asf_path`` the skeleton is the copy ``data.h5`` names (the preprocess stage's).
+    """
+    from tdbn.measures.metrics import Experiment, analyse as analyse_tables
+    from tdbn.models.trained import skeleton_path
+
+    if asf_path is None:
+        asf_path = skeleton_path(artifacts.read_artifact(data_path, "data"))
     tables = analyse_tables(Experiment.load(data_path, generated_paths, asf_path))
     with atomic_directory(output_dir) as tmp:
         for name, table in tables.items():

@@ -398,9 +398,10 @@ def write_study(cells: list[dict[str, Any]], variants: dict[str, dict[str, Any]]
     output_dir = Path(output_dir)
     claims = claims_table(cells)
     summary = pd.concat([summary_table(claims), cost_rows(claims, cells)], ignore_index=True)
-    for name, table in (("claims.csv", claims), ("summary.csv", summary)):
+    # claims.csv copies every cell's values exactly (full precision); summary.csv's statistics to 6 digits
+    for name, table, float_format in (("claims.csv", claims, None), ("summary.csv", summary, "%.6g")):
         with atomic_output(output_dir / name) as tmp:
-            table.to_csv(tmp, index=False, float_format="%.6g")
+            table.to_csv(tmp, index=False, float_format=float_format)
     swept: dict[str, dict[str, dict[str, float]]] = {}
     for key, values in swept_keys(variants).items():
         for cell in cells:

@@ -118,8 +118,8 @@ def generated_files(wildcards):
 
 
 def skeleton_file(wildcards):
-    """The copy of the first clip's ASF the preprocess stage wrote: the skeleton motion is drawn on."""
-    return f"results/{wildcards.experiment}/skeleton.asf"
+    """The copy of the first clip's ASF the preprocess stage wrote beside the (shared) data.h5."""
+    return os.path.join(os.path.dirname(artefact(wildcards.experiment, "data.h5")), "skeleton.asf")
 
 
 def scenario_outputs(pattern):

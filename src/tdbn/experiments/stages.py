@@ -153,11 +153,6 @@ def encode(section: dict[str, Any], data_path: str | Path, rbm_path: str | Path,
                                     inputs=[data_path, rbm_path])
 
 
-def is_visible_crbm(section: dict[str, Any]) -> bool:
-    """The baseline ``model: visible_crbm``: a CRBM on the angles, no RBM below it."""
-    return section.get("model", "tdbn") == "visible_crbm"
-
-
 def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str | Path | None,
                output: str | Path) -> Path:
     """``hidden.h5`` (+ clips and control of ``data.h5``) -> ``crbm.h5``.
@@ -165,7 +160,9 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
     With ``model: visible_crbm`` the CRBM is trained on the normalised angles of
     ``data.h5`` instead (``hidden_path`` is None) and also stores ``past_to_hidden``.
     """
-    visible = is_visible_crbm(section)
+    from tdbn.experiments.studies import model_of
+
+    visible = model_of(section) == "visible_crbm"
     if visible:
         from tdbn.models.visible_crbm import VisibleCRBM as estimator
     else:

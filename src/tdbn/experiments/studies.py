@@ -172,6 +172,7 @@ def cell_name(study: str, variant: str, seed: int, experiment: str) -> str:
 
 
 def model_of(section: dict[str, Any]) -> str:
+    """``tdbn`` (RBM + CRBM over its hidden states) or ``visible_crbm`` (the baseline on the angles)."""
     return section.get("model", "tdbn")
 
 

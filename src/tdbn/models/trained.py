@@ -176,7 +176,9 @@ def load_experiment(folder: str | Path) -> TrainedExperiment:
     from tdbn.motion.acclaim import read_asf
 
     folder = Path(folder)
-    paths = experiment_paths(folder, tdbn=not (folder / "crbm.h5").is_file() or (folder / "rbm.h5").is_file())
+    # a visible CRBM's folder: a crbm.h5 with no rbm.h5 beside it (else every TDBN artefact is expected)
+    visible = (folder / "crbm.h5").is_file() and not (folder / "rbm.h5").is_file()
+    paths = experiment_paths(folder, tdbn=not visible)
     missing = [str(p) for p in paths.values() if not p.is_file()]
     if missing:
         raise artifacts.ArtifactError(f"{', '.join(missing)}: missing; train the model first: "

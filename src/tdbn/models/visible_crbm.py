@@ -15,7 +15,8 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from tdbn.models.crbm import validate_sequences
-from tdbn.models.rbm import TrainingDivergedError, check_fitted, logistic_
+from tdbn.errors import TrainingDivergedError
+from tdbn.models.conditionals import check_fitted, logistic_
 
 __all__ = ["VisibleCRBM"]
 

@@ -192,12 +192,12 @@ class PlayerModel:
              mode: str | None = None, seed: int | None = None) -> PlayerModel:
         """Read ``<results>/<experiment>/`` (artefacts and the skeleton copied there) and the config."""
         from tdbn.experiments.config import config_sha256
-        from tdbn.models.trained import experiment_paths, load_experiment
+        from tdbn.models.trained import load_experiment
 
         _, section = load_section(experiment, config_files)
         base = Path(results) / experiment
-        paths = experiment_paths(base)
         trained = load_experiment(base)
+        paths = trained.paths
         data, hidden, rbm, crbm, skeleton = trained.data, trained.hidden, trained.rbm, trained.crbm, trained.skeleton
         warnings = []
         if data.attrs.get("config_sha256") != config_sha256(section):

@@ -1,7 +1,7 @@
 """Tests of tdbn.models.crbm: the conditional RBM over the RBM's hidden states.
 
-The gradient checks run the training code's own minibatch step (``_Minibatch.cd``
-then ``_Updater`` with lr 1, no momentum, no decay) and compare the parameter change
+The gradient checks run the training code's own minibatch step (``CRBMMinibatch.cd``
+then ``CRBMUpdater`` with lr 1, no momentum, no decay) and compare the parameter change
 with central finite differences of the energies written out here from the textbook
 formulas.
 """
@@ -15,7 +15,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tdbn.models.crbm import ConditionalRBM, _Minibatch, _Updater, training_windows
+from tdbn.models.crbm import ConditionalRBM
+from tdbn.models.training import CRBMMinibatch, CRBMUpdater, training_windows
 from tdbn.models.rbm import TrainingDivergedError
 
 
@@ -139,7 +140,7 @@ def test_cd_step_is_the_energy_difference_gradient(clamped):
     rng = np.random.default_rng(5)
     H, K2, order, nb = 2, 2, 1, 3
     A2, b, W, c = _tiny(rng, H, K2, order)
-    slot = _Minibatch(nb, H, K2, order, clamped)
+    slot = CRBMMinibatch(nb, H, K2, order, clamped)
     slot.v0[...] = rng.random((nb, H))
     slot.past[...] = rng.random((nb, order * H))
     slot.control[...] = rng.random((nb, K2))
@@ -157,7 +158,7 @@ def test_cd_step_is_the_energy_difference_gradient(clamped):
     # The negative top layer is unclamped, also in clamped training.
     np.testing.assert_allclose(slot.h1, _sigmoid(c + v1 @ W), atol=1e-14)
 
-    update = _Updater(*params, 1.0, 0.0, 0.0)
+    update = CRBMUpdater(*params, 1.0, 0.0, 0.0)
     update(slot)
     steps = [after - before for after, before in zip(params, (A2, b, W, c))]
 
@@ -183,7 +184,7 @@ def test_update_applies_momentum_and_decay_to_A_and_W_only():
     rng = np.random.default_rng(2)
     H, K2, order, nb = 3, 2, 2, 4
     A2, b, W, c = _tiny(rng, H, K2, order)
-    slot = _Minibatch(nb, H, K2, order, False)
+    slot = CRBMMinibatch(nb, H, K2, order, False)
     slot.v0[...] = rng.random((nb, H))
     slot.past[...] = rng.random((nb, order * H))
     slot.uniforms = rng.random((1, nb, K2))
@@ -192,7 +193,7 @@ def test_update_applies_momentum_and_decay_to_A_and_W_only():
              (slot.v0.T @ slot.h_pos - slot.v1.T @ slot.h1) / nb, (slot.h_pos - slot.h1).mean(0)]
     lr, mom, wd = 0.1, 0.5, 0.01
     params = [x.copy() for x in (A2, b, W, c)]
-    update = _Updater(*params, lr, mom, wd)
+    update = CRBMUpdater(*params, lr, mom, wd)
     previous = [rng.normal(size=x.shape) for x in params]
     for vel, prev in zip((update.vel_A, update.vel_b, update.vel_W, update.vel_c), previous):
         vel[...] = prev

@@ -82,3 +82,33 @@ def test_principal_plane_is_bitwise_sklearns_pca():
         other = np.random.default_rng(0).normal(size=(200, X.shape[1]))
         for frames in (X, other):
             np.testing.assert_array_equal(ours.transform(frames), theirs.transform(frames))
+
+
+def test_training_stages_import_no_scikit_learn():
+    # `python -m tdbn train-rbm|train-crbm` trains through tdbn.models.training (numpy + BLAS).
+    code = (
+        "import sys\n"
+        "from tdbn.experiments import stages\n"
+        "from tdbn.models import training\n"
+        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & {{'sklearn', 'pandas', 'matplotlib'}}))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", f"the training stages import {out.strip()}"
+
+
+def test_training_functions_fit_what_the_estimators_fit():
+    from tdbn.models.training import CDSettings, fit_crbm, fit_rbm, training_windows
+
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(40, 5))
+    mask = rng.random((5, 8)) < 0.6
+    ours = fit_rbm(CDSettings(n_hidden=8, n_epochs=7, random_state=5), X, mask)
+    theirs = GaussianBernoulliRBM(n_hidden=8, mask=mask, n_epochs=7, random_state=5).fit(X)
+    for name, value in ours.items():
+        np.testing.assert_array_equal(value, getattr(theirs, name), err_msg=name)
+    V, clips, control = rng.random((40, 6)), np.repeat([0, 1], 20), rng.random((40, 2))
+    settings = CDSettings(n_hidden=2, order=2, n_epochs=4, cd_k=2, random_state=1)
+    ours = fit_crbm(settings, V, training_windows(clips, 2), control)
+    theirs = ConditionalRBM(n_hidden=2, order=2, n_epochs=4, cd_k=2, random_state=1).fit(V, clips, control)
+    for name, value in ours.items():
+        np.testing.assert_array_equal(value, getattr(theirs, name), err_msg=name)

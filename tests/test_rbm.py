@@ -1,7 +1,7 @@
 """Tests of tdbn.models.rbm: the block-sparse Gaussian-Bernoulli RBM.
 
-The gradient check runs the training code's own minibatch step (``_Minibatch`` then
-``_Updater`` with zero momentum and decay) and compares the parameter change with a
+The gradient check runs the training code's own minibatch step (``RBMMinibatch`` then
+``RBMUpdater`` with zero momentum and decay) and compares the parameter change with a
 central finite difference of the free-energy difference ``F(v0) - F(v1)`` (``v1``
 held fixed), computed here from the textbook formula, independently of the module.
 """
@@ -14,14 +14,8 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
-from tdbn.models.rbm import (
-    GaussianBernoulliRBM,
-    TrainingDivergedError,
-    _Minibatch,
-    _Updater,
-    block_mask,
-    logistic_,
-)
+from tdbn.models.rbm import GaussianBernoulliRBM, TrainingDivergedError, block_mask, logistic_
+from tdbn.models.training import RBMMinibatch, RBMUpdater, _augment, _grad_mask
 
 
 def _softplus(x):
@@ -140,8 +134,8 @@ def test_cd_step_is_the_free_energy_difference_gradient(masked):
     v0 = rng.normal(size=(nb, nv))
     uniforms = rng.random((1, nb, nh))
 
-    Wa = GaussianBernoulliRBM._augment(W, b, c)
-    slot = _Minibatch.alone(v0, uniforms)
+    Wa = _augment(W, b, c)
+    slot = RBMMinibatch.alone(v0, uniforms)
     slot.phases(Wa)
     v1 = slot.v1[:, :nv].copy()
 
@@ -152,7 +146,7 @@ def test_cd_step_is_the_free_energy_difference_gradient(masked):
 
     # One update with lr 1, no momentum, no decay: the parameter change is the gradient.
     before = Wa.copy()
-    _Updater(Wa, GaussianBernoulliRBM._grad_mask(mask), 1.0, 0.0, 0.0)(slot)
+    RBMUpdater(Wa, _grad_mask(mask), 1.0, 0.0, 0.0)(slot)
     step = Wa - before
     gW, gb, gc = step[:nv, :nh], step[:nv, nh], step[nv, :nh]
     assert step[nv, nh] == 0.0
@@ -182,12 +176,12 @@ def test_update_applies_momentum_and_decay_on_weights_only():
     nv, nh, nb = 3, 2, 5
     W, b, c = rng.normal(size=(nv, nh)), rng.normal(size=nv), rng.normal(size=nh)
     v0 = rng.normal(size=(nb, nv))
-    slot = _Minibatch.alone(v0, rng.random((1, nb, nh)))
-    Wa = GaussianBernoulliRBM._augment(W, b, c)
+    slot = RBMMinibatch.alone(v0, rng.random((1, nb, nh)))
+    Wa = _augment(W, b, c)
     slot.phases(Wa)
     gradient = (slot.sv.T @ slot.sh) / nb
     lr, mom, wd = 0.1, 0.5, 0.01
-    update = _Updater(Wa, GaussianBernoulliRBM._grad_mask(np.ones((nv, nh), bool)), lr, mom, wd)
+    update = RBMUpdater(Wa, _grad_mask(np.ones((nv, nh), bool)), lr, mom, wd)
     previous = rng.normal(size=Wa.shape)
     previous[nv, nh] = 0.0
     update.velocity[...] = previous

@@ -6,7 +6,7 @@ import re
 import sys
 
 from tdbn.motion.cmu import file_url, pinned_checksums, resolve_root
-from tdbn.render.figures import figure_names
+from tdbn.render.catalogue import figure_names
 from tdbn.experiments.config import (
     ConfigError,
     canonical_json,

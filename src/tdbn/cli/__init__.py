@@ -83,7 +83,6 @@ def build_parser() -> argparse.ArgumentParser:
                ("--skeleton", {"help": "where the ASF copy goes (default skeleton.asf beside --output)"}))
     data = ("--data", {"required": True, "help": "data.h5"})
     rbm = ("--rbm", {"required": True, "help": "rbm.h5"})
-    hidden = ("--hidden", {"required": True, "help": "hidden.h5"})
     # the visible CRBM (model: visible_crbm) has no rbm.h5 or hidden.h5
     tdbn_rbm = ("--rbm", {"help": "rbm.h5 (not for model: visible_crbm)"})
     tdbn_hidden = ("--hidden", {"help": "hidden.h5 (not for model: visible_crbm)"})

@@ -25,13 +25,30 @@ class ConfigError(ValueError):
     """A configuration that does not match the schema; the message names the key."""
 
 
+def read_yaml(text: str) -> Any:
+    """``yaml.safe_load`` through libyaml's C parser when PyYAML has it (ten times faster
+    on the schema; the same safe constructors)."""
+    import yaml  # here, not at the top: every stage command imports this module, few read YAML
+
+    return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+
+
+@functools.lru_cache(maxsize=4)
+def load_schema(schema_path: Path = SCHEMA_PATH) -> dict[str, Any]:
+    """The config schema, read once per process (the DAG validates every study cell)."""
+    return read_yaml(Path(schema_path).read_text(encoding="utf-8"))
+
+
+@functools.lru_cache(maxsize=4)
+def _validator(schema_path: Path):
+    import jsonschema
+
+    return jsonschema.Draft202012Validator(load_schema(schema_path))
+
+
 def validate_config(config: dict[str, Any], schema_path: Path = SCHEMA_PATH) -> None:
     """Raise :class:`ConfigError` naming the offending key if ``config`` breaks the schema."""
-    import jsonschema  # here, not at the top: every stage command imports this module, few validate
-    import yaml
-
-    schema = yaml.safe_load(Path(schema_path).read_text(encoding="utf-8"))
-    validator = jsonschema.Draft202012Validator(schema)
+    validator = _validator(Path(schema_path))
     errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
     if errors:
         error = errors[0]
@@ -45,7 +62,7 @@ def load_config(path: str | Path) -> dict[str, Any]:
 
     path = Path(path)
     try:
-        config = yaml.safe_load(path.read_text(encoding="utf-8"))
+        config = read_yaml(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
     if not isinstance(config, dict):

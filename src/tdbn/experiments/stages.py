@@ -13,7 +13,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+from dataclasses import asdict
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -119,19 +121,19 @@ def _training_params(spec: dict[str, Any]) -> dict[str, Any]:
 
 def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path) -> Path:
     """``data.h5`` -> ``rbm.h5``: the block-sparse Gaussian RBM, trained by CD on single frames."""
-    from tdbn.models.rbm import GaussianBernoulliRBM, block_mask
+    from tdbn.models.training import CDSettings, block_mask, fit_rbm  # numpy + BLAS: no scikit-learn
 
     data = artifacts.read_artifact(data_path, "data")
     spec = section["rbm"]
     mask = block_mask(data["part"], spec["hidden_per_part"], n_parts=len(PARTS))
     if spec.get("mask", "block") == "dense":  # the ablation: every angle sees every hidden unit
         mask = np.ones_like(mask)
-    model = GaussianBernoulliRBM(
-        n_hidden=mask.shape[1], mask=mask, random_state=stage_seed(section, "rbm"), verbose=True,
-        **_training_params(spec),
-    )
+    settings = CDSettings(n_hidden=mask.shape[1], random_state=stage_seed(section, "rbm"), verbose=True,
+                          **_training_params(spec))
+    # data.h5's angles are finite float64 by construction: the estimator's input checks would
+    # only cost the scikit-learn import (GaussianBernoulliRBM.fit runs the same fit_rbm)
     with _naming(section, "rbm"):
-        model.fit(data["normalized"])
+        model = SimpleNamespace(**fit_rbm(settings, np.asarray(data["normalized"], dtype=np.float64), mask))
     log(f"{section['experiment']}: RBM {mask.shape[0]}x{mask.shape[1]}, {int(mask.sum())} edges, "
         f"final reconstruction error {model.reconstruction_error_[-1]:.4f}")
     return artifacts.write_artifact(
@@ -162,29 +164,30 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
     """
     from tdbn.experiments.studies import model_of
 
-    visible = model_of(section) == "visible_crbm"
-    if visible:
-        from tdbn.models.visible_crbm import VisibleCRBM as estimator
-    else:
-        from tdbn.models.crbm import ConditionalRBM as estimator
+    from tdbn.models.training import CDSettings, fit_crbm, training_windows  # numpy + BLAS: no scikit-learn
 
+    visible = model_of(section) == "visible_crbm"
     data = artifacts.read_artifact(data_path, "data")
     states = data["normalized"] if visible else artifacts.read_artifact(hidden_path, "hidden")["hidden"]
     spec = section["crbm"]
     control = data["control"] if data["control"].shape[1] else None
-    model = estimator(
-        n_hidden=spec["hidden"], order=spec["order"], random_state=stage_seed(section, "crbm"), verbose=True,
-        **_training_params(spec),
-    )
-    from tdbn.models.crbm import training_windows
-
-    windows = training_windows(data["clip_index"], spec["order"]).size
-    if windows < MIN_TRAINING_WINDOWS:
+    settings = CDSettings(n_hidden=spec["hidden"], order=spec["order"], random_state=stage_seed(section, "crbm"),
+                          verbose=True, **_training_params(spec))
+    windows = training_windows(data["clip_index"], spec["order"])
+    if windows.size == 0:
+        raise setting_error(section, "crbm.order", spec["order"],
+                            "no clip is longer than crbm.order frames: lower crbm.order or use longer clips")
+    if windows.size < MIN_TRAINING_WINDOWS:
         log(f"warning: experiment {section['experiment']}: crbm.order = {spec['order']}: the clips give "
-            f"{windows} training windows, fewer than {MIN_TRAINING_WINDOWS}: the model sees little motion; "
+            f"{windows.size} training windows, fewer than {MIN_TRAINING_WINDOWS}: the model sees little motion; "
             f"use longer clips (or a lower crbm.order)")
     with _naming(section, "crbm"):
-        model.fit(states, data["clip_index"], control)
+        if visible:  # the baseline trains through its estimator (its own loop, in visible_crbm)
+            from tdbn.models.visible_crbm import VisibleCRBM
+
+            model = VisibleCRBM(**asdict(settings)).fit(states, data["clip_index"], control)
+        else:  # the hidden states are float64 in [0, 1] by construction (ConditionalRBM.fit runs the same)
+            model = SimpleNamespace(**fit_crbm(settings, np.asarray(states, dtype=np.float64), windows, control))
     log(f"{section['experiment']}: {'visible ' if visible else ''}CRBM order {spec['order']}, {spec['hidden']} "
         f"top units ({'clamped control' if control is not None else 'free'}), final reconstruction error "
         f"{model.reconstruction_error_[-1]:.5f}")

@@ -24,12 +24,12 @@ import math
 from typing import Any
 
 from tdbn.experiments.config import (
-    SCHEMA_PATH,
     ConfigError,
     canonical_json,
     config_sha256,
     control_unit_variants,
     experiment_section,
+    load_schema,
     validate_config,
 )
 
@@ -226,12 +226,6 @@ def artefact_owners(sections: dict[str, dict[str, Any]]) -> dict[str, dict[str, 
         for artefact, key in stage_keys(section).items():
             owners[cell][artefact] = first.setdefault(f"{artefact}:{key}", cell)
     return owners
-
-
-def load_schema() -> dict:
-    import yaml
-
-    return yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
 
 
 def all_sections(config: dict[str, Any], schema: dict | None = None) -> dict[str, dict[str, Any]]:

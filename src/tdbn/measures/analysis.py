@@ -24,9 +24,12 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Hashable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "rms_distance",
@@ -292,6 +295,8 @@ def convergence(
     settle = np.array([first_stable(row <= tolerance) for row in d_rt], dtype=int)
     settle_s = np.where(settle >= 0, settle / float(fps), np.nan)
     converged = (settle >= 0) & (settle_s <= within_s)
+    import pandas as pd  # here: the figure jobs import this module and need no pandas
+
     return pd.DataFrame(
         {
             "run": np.arange(d_rt.shape[0]),

@@ -97,7 +97,13 @@ class RBMConditionals:
         """Gaussian mean ``b + W h`` of the visibles, shape ``(..., n_visible)``."""
         self._check_fitted()
         hidden = np.asarray(hidden, dtype=np.float64)
-        return hidden @ self.weights_.T + self.visible_bias_
+        return self._decode(hidden, np.empty(hidden.shape[:-1] + self.visible_bias_.shape))
+
+    def _decode(self, hidden, out):
+        """:meth:`decode` unchecked, into ``out`` (the Generator's per-frame kernel)."""
+        np.matmul(hidden, self.weights_.T, out=out)
+        out += self.visible_bias_
+        return out
 
     def free_energy(self, X):
         """``F(v) = sum (v - b)^2 / 2 - sum_j softplus(c_j + v . W[:, j])``, shape ``(...)``."""
@@ -130,23 +136,42 @@ class CRBMConditionals:
         if past.shape[-2:] != (order, H):
             raise ValueError(f"past must have shape (R, {order}, {H}), got {past.shape}")
         flat = past.reshape(past.shape[:-2] + (order * H,))
-        out = np.dot(flat, self.autoregressive_.reshape(order * H, H), out=out)
-        out += self.visible_bias_
-        return out
+        if out is None:
+            out = np.empty(flat.shape[:-1] + (H,))
+        return self._dynamic_bias(flat, out)
 
     def visible_probability(self, hidden_top, dynamic_bias, out=None):
         """``p(v = 1 | h, past) = sigmoid(b* + h @ W^T)``, shape (R, H)."""
         self._check_fitted()
         hidden_top = np.asarray(hidden_top, dtype=np.float64)
-        out = np.dot(hidden_top, self.weights_.T, out=out)
-        out += dynamic_bias
-        return logistic_(out)
+        if out is None:
+            out = np.empty(hidden_top.shape[:-1] + self.visible_bias_.shape)
+        return self._visible_probability(hidden_top, dynamic_bias, out)
 
     def top_probability(self, visible, out=None, past=None):
         """``p(h = 1 | v) = sigmoid(c + v @ W)``, shape (R, K2); ``past`` is unused (no past-to-top weights)."""
         self._check_fitted()
         visible = np.asarray(visible, dtype=np.float64)
-        out = np.dot(visible, self.weights_, out=out)
+        if out is None:
+            out = np.empty(visible.shape[:-1] + self.hidden_bias_.shape)
+        return self._top_probability(visible, out, None)
+
+    # The per-frame kernels behind the three methods above, unchecked: the Generator calls
+    # them with its own buffers every frame, where the checks cost a third of a frame.
+    def _dynamic_bias(self, past_flat, out):
+        """``out <- b + past_flat @ A_stacked``; ``past_flat`` (R, order * H)."""
+        A = self.autoregressive_
+        np.dot(past_flat, A.reshape(A.shape[0] * A.shape[1], A.shape[2]), out=out)
+        out += self.visible_bias_
+        return out
+
+    def _visible_probability(self, hidden_top, dynamic_bias, out):
+        np.dot(hidden_top, self.weights_.T, out=out)
+        out += dynamic_bias
+        return logistic_(out)
+
+    def _top_probability(self, visible, out, past_flat):
+        np.dot(visible, self.weights_, out=out)
         out += self.hidden_bias_
         return logistic_(out)
 

@@ -104,6 +104,7 @@ class Generator:
             raise ValueError("gibbs_iterations must be >= 1")
         self.rbm, self.crbm = rbm, crbm
         self.mode = mode
+        self._stochastic = mode == "stochastic"
         self.gibbs_iterations = int(gibbs_iterations)
         self.rng = np.random.default_rng(random_state)
         if blas_threads == "auto":
@@ -128,18 +129,19 @@ class Generator:
         # Past as one C-contiguous (R, order, H) buffer shifted in place; its flat
         # (R, order * H) view times the stacked A is the dynamic bias in one product.
         self._past = np.ascontiguousarray(past)
+        self._past_flat = self._past.reshape(R, self.order * H)  # a view: shifts show through
         self._dyn = np.empty((R, H))
         self._v = np.empty((R, H))
         self._h = np.empty((R, self.n_top))
         self._u_v = np.empty((R, H))
         self._u_h = np.empty((R, self.n_top))
+        self._n_visible = self.n_hidden if rbm is None else rbm.weights_.shape[0]
         if normalizer is None:
             self._mean = self._std = None
         else:
             mean, std = normalizer
-            n_vis = self.n_hidden if rbm is None else rbm.weights_.shape[0]
-            self._mean = np.asarray(mean, dtype=np.float64).reshape(n_vis)
-            self._std = np.asarray(std, dtype=np.float64).reshape(n_vis)
+            self._mean = np.asarray(mean, dtype=np.float64).reshape(self._n_visible)
+            self._std = np.asarray(std, dtype=np.float64).reshape(self._n_visible)
         self.frame = 0
 
     @property
@@ -196,7 +198,10 @@ class Generator:
 
     def _decode(self, hidden):
         """Joint angles of hidden states (..., H): the RBM's Gaussian mean, de-normalised."""
-        angles = np.array(hidden, dtype=np.float64) if self.rbm is None else self.rbm.decode(hidden)
+        if self.rbm is None:
+            angles = np.array(hidden, dtype=np.float64)
+        else:
+            angles = self.rbm._decode(hidden, np.empty(hidden.shape[:-1] + (self._n_visible,)))
         if self._std is not None:
             angles *= self._std
             angles += self._mean
@@ -204,10 +209,12 @@ class Generator:
 
     def _advance(self, control, clamp):
         """One frame of the CRBM: the new hidden state, shifted into the past (a view of a buffer)."""
-        crbm, stochastic = self.crbm, self.mode == "stochastic"
-        clamp = self._check_clamp(clamp)
-        v, h = self._v, self._h
-        dyn = crbm.dynamic_bias(self._past, out=self._dyn)
+        crbm, stochastic = self.crbm, self._stochastic
+        if clamp is not None:
+            clamp = self._check_clamp(clamp)
+        v, h, past_flat = self._v, self._h, self._past_flat
+        # the models' unchecked kernels: the buffers' shapes were checked once, in __init__
+        dyn = crbm._dynamic_bias(past_flat, self._dyn)
         if control is not None:
             control = np.asarray(control, dtype=np.float64)
             if control.shape not in ((self.n_top,), (self.n_runs, self.n_top)):
@@ -215,21 +222,24 @@ class Generator:
                     f"control must have shape ({self.n_top},) or ({self.n_runs}, {self.n_top}), "
                     f"got {control.shape}"
                 )
-            crbm.visible_probability(np.broadcast_to(control, h.shape), dyn, out=v)
+            crbm._visible_probability(np.broadcast_to(control, h.shape), dyn, v)
             if stochastic:
                 crbm.sample_visible_(v, self.rng, self._u_v)
-            self._clamp_(v, clamp)
+            if clamp is not None:
+                self._clamp_(v, clamp)
         else:
             np.copyto(v, self._past[:, 0])
-            self._clamp_(v, clamp)
+            if clamp is not None:
+                self._clamp_(v, clamp)
             for _ in range(self.gibbs_iterations):
-                crbm.top_probability(v, out=h, past=self._past)
+                crbm._top_probability(v, h, past_flat)
                 if stochastic:
                     self._sample_(h, self._u_h)
-                crbm.visible_probability(h, dyn, out=v)
+                crbm._visible_probability(h, dyn, v)
                 if stochastic:
                     crbm.sample_visible_(v, self.rng, self._u_v)
-                self._clamp_(v, clamp)
+                if clamp is not None:
+                    self._clamp_(v, clamp)
         past = self._past
         past[:, 1:] = past[:, :-1]  # overlapping in-place shift (numpy buffers it)
         past[:, 0] = v

@@ -94,23 +94,41 @@ class VisibleCRBM(BaseEstimator):
     def dynamic_bias(self, past, out=None):
         """``a* = a + sum_k past[:, k] @ A[k]``, shape (R, D); ``past[:, 0]`` is t-1."""
         flat = self._past_flat(past)
-        D = self.autoregressive_.shape[1]
-        out = np.dot(flat, self.autoregressive_.reshape(-1, D), out=out)
-        out += self.visible_bias_
-        return out
+        if out is None:
+            out = np.empty(flat.shape[:-1] + self.visible_bias_.shape)
+        return self._dynamic_bias(flat, out)
 
     def visible_probability(self, hidden, dynamic_bias, out=None):
         """The mean of ``p(v | h, past)``: ``a* + h @ W^T``, shape (R, D)."""
-        out = np.dot(np.asarray(hidden, dtype=np.float64), self.weights_.T, out=out)
-        out += dynamic_bias
-        return out
+        hidden = np.asarray(hidden, dtype=np.float64)
+        if out is None:
+            out = np.empty(hidden.shape[:-1] + self.visible_bias_.shape)
+        return self._visible_probability(hidden, dynamic_bias, out)
 
     def top_probability(self, visible, out=None, past=None):
         """``p(h = 1 | v, past) = sigmoid(c* + v @ W)``, shape (R, K)."""
-        out = np.dot(np.asarray(visible, dtype=np.float64), self.weights_, out=out)
+        visible = np.asarray(visible, dtype=np.float64)
+        if out is None:
+            out = np.empty(visible.shape[:-1] + self.hidden_bias_.shape)
+        return self._top_probability(visible, out, None if past is None else self._past_flat(past))
+
+    # The unchecked per-frame kernels of the three methods above (the Generator's fast path).
+    def _dynamic_bias(self, past_flat, out):
+        D = self.autoregressive_.shape[1]
+        np.dot(past_flat, self.autoregressive_.reshape(-1, D), out=out)
+        out += self.visible_bias_
+        return out
+
+    def _visible_probability(self, hidden, dynamic_bias, out):
+        np.dot(hidden, self.weights_.T, out=out)
+        out += dynamic_bias
+        return out
+
+    def _top_probability(self, visible, out, past_flat):
+        np.dot(visible, self.weights_, out=out)
         out += self.hidden_bias_
-        if past is not None:
-            out += self._past_flat(past) @ self.past_to_hidden_.reshape(-1, self.weights_.shape[1])
+        if past_flat is not None:
+            out += past_flat @ self.past_to_hidden_.reshape(-1, self.weights_.shape[1])
         return logistic_(out)
 
     def sample_visible_(self, mean, rng, scratch):

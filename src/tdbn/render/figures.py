@@ -28,7 +28,7 @@ Conventions
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +37,7 @@ from matplotlib.figure import Figure
 
 from tdbn.measures import analysis
 from tdbn.render import plots
+from tdbn.render.catalogue import BENDS, FIGURE_SCENARIOS, figure_names
 from tdbn.motion.acclaim import ROOT, Skeleton, read_asf
 from tdbn.motion.dataset import limb_side
 from tdbn.motion.kinematics import positions_from_angles
@@ -347,9 +348,8 @@ def figure_5_8(ctx: FigureContext) -> Figure:
               f"(last {TAIL_S:g} s) at each held g, one branch per starting gait")
 
 
-BEND_SCENARIOS = (("bend_complete", "top: bend completed, then run"),
-                  ("bend_interrupted_mid", "middle: bend interrupted by run"),
-                  ("bend_interrupted_early", "bottom: bend interrupted early"))
+BEND_SCENARIOS = tuple(zip(BENDS, ("top: bend completed, then run", "middle: bend interrupted by run",
+                                   "bottom: bend interrupted early")))
 
 
 def figure_5_9(ctx: FigureContext) -> Figure:
@@ -390,19 +390,11 @@ class FigureSpec:
     build: Callable[[FigureContext], Figure]
 
 
-BENDS = tuple(s for s, _ in BEND_SCENARIOS)
-FIGURES: tuple[FigureSpec, ...] = (
-    FigureSpec("fig5_1", ("walk_long",), figure_5_1),
-    FigureSpec("fig5_2", ("perturbed",), figure_5_2),
-    FigureSpec("fig5_3", ("left_leg_shift",), figure_5_3),
-    FigureSpec("fig5_4", ("left_leg_shift",), figure_5_4),
-    FigureSpec("fig5_5", ("walk_to_run",), figure_5_5),
-    FigureSpec("fig5_6", ("ramp_up", "ramp_down"), figure_5_6),
-    FigureSpec("fig5_7", ("walk_to_run", "ramp_up", "transitions_stochastic"), figure_5_7),
-    FigureSpec("fig5_8", ("bifurcation_sweep",), figure_5_8),
-    FigureSpec("fig5_9", BENDS, figure_5_9),
-    FigureSpec("fig5_10", BENDS, figure_5_10),
-)
+_BUILDERS = {"fig5_1": figure_5_1, "fig5_2": figure_5_2, "fig5_3": figure_5_3, "fig5_4": figure_5_4,
+             "fig5_5": figure_5_5, "fig5_6": figure_5_6, "fig5_7": figure_5_7, "fig5_8": figure_5_8,
+             "fig5_9": figure_5_9, "fig5_10": figure_5_10}
+FIGURES: tuple[FigureSpec, ...] = tuple(
+    FigureSpec(name, scenarios, _BUILDERS[name]) for name, scenarios in FIGURE_SCENARIOS.items())
 
 
 def available(exp: Experiment) -> list[FigureSpec]:
@@ -414,13 +406,6 @@ def available(exp: Experiment) -> list[FigureSpec]:
 def build_figure(ctx: FigureContext, name: str) -> Figure:
     """One figure by file name (``"fig5_2"``)."""
     return next(spec for spec in FIGURES if spec.name == name).build(ctx)
-
-
-def figure_names(scenarios: Iterable[str]) -> list[str]:
-    """The figure files (``fig5_<N>``, no suffix) an experiment with these scenarios gets,
-    e.g. for the outputs of a Snakemake rule."""
-    have = set(scenarios)
-    return [spec.name for spec in FIGURES if set(spec.scenarios) <= have]
 
 
 def _load(data: str | Path, generated: Sequence[str | Path] | None) -> Experiment:

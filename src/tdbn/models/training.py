@@ -1,0 +1,503 @@
+"""Contrastive-divergence training of the TDBN's two models, numpy and BLAS only.
+
+The one training loop of each model: :class:`tdbn.models.rbm.GaussianBernoulliRBM` and
+:class:`tdbn.models.crbm.ConditionalRBM` validate their input the scikit-learn way and
+call :func:`fit_rbm` / :func:`fit_crbm`; the pipeline's training stages call them
+directly, so a training job does not import scikit-learn (about a second per job, most
+of it scikit-learn pulling in ``scipy.stats``). The maths is in the estimators' docstrings.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from numbers import Integral, Real
+
+import numpy as np
+from scipy.linalg.blas import daxpy as _daxpy
+from scipy.linalg.blas import dgemm as _dgemm
+from threadpoolctl import threadpool_limits
+
+from tdbn.errors import TrainingDivergedError
+from tdbn.models.conditionals import logistic_
+
+__all__ = [
+    "CDSettings", "accumulate_product_", "block_mask", "check_hyperparameters", "fit_crbm", "fit_rbm",
+    "training_windows",
+]
+
+
+@dataclass(frozen=True)
+class CDSettings:
+    """The hyperparameters of one CD-k training, as the estimators name them."""
+
+    n_hidden: int
+    learning_rate: float = 1e-3
+    momentum: float = 0.9
+    weight_decay: float = 2e-4
+    batch_size: int = 10
+    n_epochs: int = 100
+    cd_k: int = 1
+    random_state: int | None = None
+    verbose: bool = False
+    max_error: float = 1e6
+    order: int = 3  # the CRBM's only
+
+
+def check_hyperparameters(model, integers: dict[str, int], reals=("learning_rate", "momentum",
+                                                                   "weight_decay", "max_error")) -> None:
+    """Raise ``ValueError`` naming a hyperparameter that is not an integer >= its least value or not real.
+
+    ``integers`` maps each integer parameter to its least allowed value.
+    """
+    for name, least in integers.items():
+        value = getattr(model, name)
+        if not isinstance(value, Integral) or value < least:
+            raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    for name in reals:
+        value = getattr(model, name)
+        if not isinstance(value, Real):
+            raise ValueError(f"{name} must be a real number, got {value!r}")
+
+
+def block_mask(part_of_visible, hidden_per_part: int, n_parts: int | None = None) -> np.ndarray:
+    """Block connectivity mask: visible unit ``i`` sees only the hidden units of its part.
+
+    Parameters
+    ----------
+    part_of_visible : array of int, shape (n_visible,)
+        Body part ``0..P-1`` of every visible unit.
+    hidden_per_part : int
+        Hidden units per part; part ``p`` owns hidden units
+        ``p * hidden_per_part ... (p + 1) * hidden_per_part - 1``.
+    n_parts : int, optional
+        Number of parts ``P``; defaults to ``max(part_of_visible) + 1``.
+
+    Returns
+    -------
+    mask : bool array, shape (n_visible, P * hidden_per_part)
+    """
+    part = np.asarray(part_of_visible)
+    if part.ndim != 1 or not np.issubdtype(part.dtype, np.integer):
+        raise ValueError("part_of_visible must be a 1-D integer array")
+    if hidden_per_part < 1:
+        raise ValueError("hidden_per_part must be >= 1")
+    if n_parts is None:
+        n_parts = int(part.max()) + 1 if part.size else 0
+    if part.size and (part.min() < 0 or part.max() >= n_parts):
+        raise ValueError(f"parts must lie in 0..{n_parts - 1}")
+    part_of_hidden = np.repeat(np.arange(n_parts), hidden_per_part)
+    return part[:, None] == part_of_hidden[None, :]
+
+
+def training_windows(sequence_index, order: int) -> np.ndarray:
+    """Frames ``t`` whose ``order`` previous frames belong to the same sequence.
+
+    Frames of a sequence must be consecutive rows. A window never straddles two
+    clips: ``t`` is kept only if ``sequence_index[t - k] == sequence_index[t]`` for
+    every ``k = 1 .. order``.
+
+    Returns
+    -------
+    t : int array, shape (n_windows,), increasing
+    """
+    seq = np.asarray(sequence_index)
+    if seq.ndim != 1:
+        raise ValueError("sequence_index must be 1-D")
+    if order < 0:
+        raise ValueError("order must be >= 0")
+    T = seq.shape[0]
+    if T <= order:
+        return np.zeros(0, dtype=np.intp)
+    ok = np.ones(T - order, dtype=bool)
+    for k in range(1, order + 1):
+        ok &= seq[order - k : T - k] == seq[order:]
+    return np.flatnonzero(ok) + order
+
+
+def accumulate_product_(out: np.ndarray, alpha: float, a: np.ndarray, b: np.ndarray, beta: float):
+    """In place: ``out <- beta * out + alpha * a^T @ b`` (one BLAS ``dgemm``, no temporary).
+
+    ``out`` (m, n), ``a`` (k, m) and ``b`` (k, n) are C-ordered float64; BLAS sees
+    their transposes as Fortran-ordered arrays and writes ``out^T`` in place. Fuses
+    a momentum update ``velocity <- momentum velocity + step * gradient`` with the
+    product that computes the gradient. Returns ``out``.
+    """
+    result = _dgemm(alpha, b.T, a.T, beta, out.T, trans_b=1, overwrite_c=1)
+    if result.ctypes.data != out.ctypes.data:  # pragma: no cover (the wrapper copied)
+        out[...] = result.T
+    return out
+
+
+class RBMMinibatch:
+    """Buffers of one minibatch slot, preallocated so that the epoch loop allocates nothing.
+
+    Biases are folded into one augmented matrix ``Wa`` of shape
+    ``(n_visible + 1, n_hidden + 1)``: ``Wa[:nv, :nh] = W``, ``Wa[:nv, nh] = b``,
+    ``Wa[nv, :nh] = c``, ``Wa[nv, nh] = 0``; visible and hidden rows carry a trailing
+    one. Then ``va @ Wa = [c + v W, *]`` and ``ha @ Wa.T = [b + W h, *]``. The positive
+    and negative phases are stacked, ``sv = [v0a; v1a]`` and ``sh = [h0a; -h1a]``, so
+    that the single product ``sv^T sh = v0a^T h0a - v1a^T h1a`` holds the weight
+    gradient with the visible-bias gradient in its last column and the hidden-bias
+    gradient in its last row: one product and one momentum update for all parameters.
+
+    ``sv`` and ``sh`` have ``2 * B`` rows (``B`` the batch size): rows ``[0, nb)``
+    are the positive phase, rows ``[B, B + nb)`` the negative phase; the rows of a
+    short last minibatch beyond ``nb`` stay zero and add nothing to the product.
+    """
+
+    def __init__(self, sv, sh, nb: int, uniforms):
+        B = sv.shape[0] // 2
+        self.nb, self.nv, self.nh = nb, sv.shape[1] - 1, sh.shape[1] - 1
+        self.sv, self.sh = sv, sh
+        self.v0a, self.v1 = sv[:nb], sv[B : B + nb]
+        self.h0, self.h1_neg = sh[:nb], sh[B : B + nb]
+        self.v0a[:, self.nv] = 1.0
+        self.v1[:, self.nv] = 1.0
+        self.hs = np.ones((nb, self.nh + 1))  # [binary sample, 1]; ones column never written
+        self.hk = np.empty((nb, self.nh + 1))  # p(h | v_k) of intermediate CD-k steps
+        self.uniforms = uniforms  # (cd_k, nb, nh)
+
+    @classmethod
+    def alone(cls, v0, uniforms):
+        """A slot with its own buffers, holding the minibatch ``v0`` (nb, n_visible)."""
+        nb, nv = v0.shape
+        nh = uniforms.shape[-1]
+        slot = cls(np.zeros((2 * nb, nv + 1)), np.zeros((2 * nb, nh + 1)), nb, uniforms)
+        slot.v0a[:, :nv] = v0
+        return slot
+
+    def phases(self, Wa: np.ndarray) -> None:
+        """CD-k on ``self.v0a``: fills ``sv = [v0a; vka]`` and ``sh = [h0a; -hka]``.
+
+        ``self.uniforms`` (cd_k, nb, n_hidden) binarise the hidden samples. On return
+        ``v1`` holds the final reconstruction ``vk`` and ``h0`` / ``-h1_neg`` the
+        positive / negative hidden probabilities; ``sv^T sh`` is the minibatch *sum*
+        of the CD statistics (see :class:`RBMUpdater`).
+        """
+        nv, nh = self.nv, self.nh
+        h0, hs, v1, h1_neg = self.h0, self.hs[:, :nh], self.v1, self.h1_neg
+        np.dot(self.v0a, Wa, out=h0)
+        logistic_(h0)
+        h0[:, nh] = 1.0
+        hp = h0[:, :nh]
+        last = len(self.uniforms) - 1
+        for step, step_uniforms in enumerate(self.uniforms):
+            np.less(step_uniforms, hp, out=hs)  # bool -> float64 binary sample
+            np.dot(self.hs, Wa.T, out=v1)  # [b + W h, junk]
+            v1[:, nv] = 1.0
+            if step < last:
+                np.dot(v1, Wa, out=self.hk)
+                hp = logistic_(self.hk)[:, :nh]
+        np.dot(v1, Wa, out=h1_neg)
+        logistic_(h1_neg, -1.0)
+        h1_neg[:, nh] = -1.0
+
+
+class RBMUpdater:
+    """Momentum + L2-decay update of the augmented parameters ``Wa`` from one minibatch.
+
+    ``vel <- mask * (momentum vel + lr / nb sv^T sh) - lr weight_decay D * Wa`` and
+    ``Wa <- Wa + vel``, where ``sv^T sh`` is the minibatch sum of the CD statistics,
+    ``mask`` the connectivity (ones on the bias row and column) and ``D`` selects the
+    weights (no decay on biases). Since ``vel`` is zero off the mask, masking
+    ``momentum vel + step gradient`` equals masking the gradient alone; this lets one
+    ``dgemm`` compute the gradient and the momentum term together.
+    """
+
+    def __init__(self, Wa, grad_mask, learning_rate, momentum, weight_decay):
+        self.Wa, self.grad_mask = Wa, grad_mask
+        self.lr, self.mom = float(learning_rate), float(momentum)
+        self.velocity = np.zeros_like(Wa)
+        self.decay = np.zeros_like(Wa)
+        nv, nh = Wa.shape[0] - 1, Wa.shape[1] - 1
+        self.decay[:nv, :nh] = self.lr * weight_decay
+        self.decay_term = np.empty_like(Wa)
+
+    def __call__(self, slot: RBMMinibatch) -> None:
+        velocity = self.velocity
+        accumulate_product_(velocity, self.lr / slot.nb, slot.sv, slot.sh, self.mom)
+        velocity *= self.grad_mask
+        np.multiply(self.Wa, self.decay, out=self.decay_term)
+        velocity -= self.decay_term
+        self.Wa += velocity
+
+
+def _augment(W, b, c):
+    nv, nh = W.shape
+    Wa = np.zeros((nv + 1, nh + 1))
+    Wa[:nv, :nh] = W
+    Wa[:nv, nh] = b
+    Wa[nv, :nh] = c
+    return Wa
+
+
+def _grad_mask(mask):
+    nv, nh = mask.shape
+    grad_mask = np.zeros((nv + 1, nh + 1))
+    grad_mask[:nv, :nh] = mask
+    grad_mask[:nv, nh] = 1.0
+    grad_mask[nv, :nh] = 1.0
+    return grad_mask
+
+
+def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
+    """CD-k training of the Gaussian-Bernoulli RBM on frames ``X`` (n_frames, n_visible), a
+    random order every epoch; the maths is :class:`tdbn.models.rbm.GaussianBernoulliRBM`'s.
+
+    ``settings`` carries the estimator's hyperparameters as attributes (the estimator
+    itself, or a :class:`CDSettings`); ``X`` float64 and finite, ``mask`` bool
+    (n_visible, n_hidden). Returns the fitted attributes (``weights_``, ``visible_bias_``,
+    ``hidden_bias_``, ``mask_``, ``n_features_in_``, ``reconstruction_error_``).
+    """
+    rng = np.random.default_rng(settings.random_state)
+    # Initialisation: W ~ N(0, 0.01^2) on the mask, visible bias the data mean, hidden bias 0.
+    W = rng.normal(0.0, 0.01, size=(X.shape[1], settings.n_hidden)) * mask
+    n_frames, nv = X.shape
+    nh, batch, cd_k = settings.n_hidden, min(settings.batch_size, n_frames), settings.cd_k
+    lr, mom = float(settings.learning_rate), float(settings.momentum)
+    Wa = _augment(W, X.mean(axis=0), np.zeros(nh))
+    update = RBMUpdater(Wa, _grad_mask(mask), lr, mom, float(settings.weight_decay))
+    # All minibatch slots live in two big buffers: sv_all[i] = [v0a; v1a] of slot i.
+    n_batches = -(-n_frames // batch)
+    sv_all = np.zeros((n_batches, 2 * batch, nv + 1))
+    sh_all = np.zeros((n_batches, 2 * batch, nh + 1))
+    Xa = np.zeros((n_frames + 1, nv + 1))  # the data with a ones column, + a zero row
+    Xa[:n_frames, :nv] = X
+    Xa[:n_frames, nv] = 1.0
+    # Frame order, padded with the zero row to fill the short last minibatch.
+    order = np.full(n_batches * batch, n_frames)
+    order[:n_frames] = np.arange(n_frames)
+    shuffled = np.empty((n_batches * batch, nv + 1))
+    uniforms = np.empty((cd_k, n_frames, nh))
+    slots = []
+    for i, start in enumerate(range(0, n_frames, batch)):
+        nb = min(batch, n_frames - start)
+        slot = RBMMinibatch(sv_all[i], sh_all[i], nb, uniforms[:, start : start + nb])
+        slots.append((slot, slot.phases))
+    positive = sv_all[:, :batch]
+    shuffled_3d = shuffled.reshape(n_batches, batch, nv + 1)
+    diff = np.empty((n_batches, batch, nv + 1))
+    diff_flat = diff.reshape(-1)
+    errors = np.zeros(settings.n_epochs)
+    scale = 1.0 / (n_frames * nv)
+    progress = None
+    if settings.verbose:
+        from tqdm.auto import tqdm
+
+        progress = tqdm(total=settings.n_epochs, desc="RBM", file=sys.stderr, unit="epoch")
+    try:
+        # Minibatch products are tiny: BLAS threads cost more than they give.
+        with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
+            for epoch in range(settings.n_epochs):
+                rng.shuffle(order[:n_frames])  # in place; the padding stays last
+                rng.random(out=uniforms)
+                np.take(Xa, order, axis=0, out=shuffled)
+                positive[...] = shuffled_3d
+                for slot, phases in slots:
+                    phases(Wa)
+                    update(slot)
+                # Reconstruction error of the epoch (ones columns cancel, padding is 0).
+                np.subtract(positive, sv_all[:, batch:], out=diff)
+                sq_err = float(np.dot(diff_flat, diff_flat))
+                error = sq_err * scale
+                errors[epoch] = error
+                if not (np.isfinite(error) and np.isfinite(Wa.sum())) or error > settings.max_error:
+                    raise TrainingDivergedError(
+                        f"RBM diverged at epoch {epoch + 1} of {settings.n_epochs}: "
+                        f"reconstruction error {error:g}"
+                    )
+                if progress is not None:
+                    progress.update(1)
+                    progress.set_postfix(error=f"{error:.4g}", refresh=False)
+    finally:
+        if progress is not None:
+            progress.close()
+    return {
+        "weights_": np.ascontiguousarray(Wa[:nv, :nh]), "visible_bias_": Wa[:nv, nh].copy(),
+        "hidden_bias_": Wa[nv, :nh].copy(), "mask_": mask, "n_features_in_": nv, "reconstruction_error_": errors,
+    }
+
+
+class CRBMMinibatch:
+    """Preallocated buffers of one CRBM minibatch slot (the epoch loop allocates nothing)."""
+
+    def __init__(self, nb, H, K2, order, clamped):
+        self.nb, self.clamped = nb, clamped
+        self.past = np.empty((nb, order * H))  # [v_{t-1}, ..., v_{t-order}]
+        self.v0 = np.empty((nb, H))
+        self.control = np.empty((nb, K2))
+        self.dyn = np.empty((nb, H))
+        self.h0 = np.empty((nb, K2))
+        self.hs = np.empty((nb, K2))
+        self.v1 = np.empty((nb, H))
+        self.h1 = np.empty((nb, K2))
+        self.diff = np.empty((nb, H))
+        self.uniforms = None  # (cd_k, nb, K2) view, set by the caller
+
+    def cd(self, A2, b, W, c) -> float:
+        """CD-k statistics of this minibatch; returns ``sum (v0 - vk)^2``.
+
+        ``A2`` is the stacked ``(order * H, H)`` autoregressive matrix. On return
+        ``h_pos`` is ``p(h | v0)`` (free) or the control (clamped), ``v1`` the final
+        reconstruction ``vk``, ``h1 = p(h | vk)`` (always unclamped) and
+        ``diff = v0 - vk``.
+        """
+        np.dot(self.past, A2, out=self.dyn)  # dynamic bias b* = b + sum_k v_{t-k-1} A[k]
+        self.dyn += b
+        if self.clamped:
+            h_pos = self.control
+        else:
+            np.dot(self.v0, W, out=self.h0)
+            self.h0 += c
+            h_pos = logistic_(self.h0)
+        self.h_pos = h_pos
+        h_drive, v1, h1 = h_pos, self.v1, self.h1
+        last = len(self.uniforms) - 1
+        for step, step_uniforms in enumerate(self.uniforms):
+            if not (self.clamped and step == 0):
+                np.less(step_uniforms, h_drive, out=self.hs)  # binary sample of the top
+                h_drive = self.hs
+            np.dot(h_drive, W.T, out=v1)
+            v1 += self.dyn
+            logistic_(v1)  # mean-field reconstruction of the binary visibles
+            np.dot(v1, W, out=h1)
+            h1 += c
+            logistic_(h1)  # unclamped, also in clamped training
+            if step < last:
+                h_drive = h1
+        np.subtract(self.v0, v1, out=self.diff)
+        flat = self.diff.reshape(-1)
+        return float(np.dot(flat, flat))
+
+
+class CRBMUpdater:
+    """Momentum + L2-decay update of the CRBM parameters from one minibatch's statistics.
+
+    ``vel <- momentum vel + lr (grad - weight_decay P)``, ``P <- P + vel``, with
+    ``grad`` the minibatch mean of the CD statistics (decay on ``A`` and ``W`` only).
+    The 67,500-entry autoregressive update is fused into BLAS: one ``dgemm``
+    (``vel_A <- momentum vel_A + lr / nb past^T diff``), one ``daxpy`` (decay) and
+    one addition, instead of seven passes over the array.
+    """
+
+    def __init__(self, A2, b, W, c, learning_rate, momentum, weight_decay):
+        self.A2, self.b, self.W, self.c = A2, b, W, c
+        self.lr, self.mom, self.lr_decay = learning_rate, momentum, learning_rate * weight_decay
+        self.vel_A, self.vel_b = np.zeros_like(A2), np.zeros_like(b)
+        self.vel_W, self.vel_c = np.zeros_like(W), np.zeros_like(c)
+        self.grad_W, self.neg_W = np.empty_like(W), np.empty_like(W)
+        self.tmp_W = np.empty_like(W)
+        self.grad_b, self.grad_c, self.tmp_c = np.empty_like(b), np.empty_like(c), np.empty_like(c)
+        self._A_flat, self._vel_A_flat = A2.reshape(-1), self.vel_A.reshape(-1)
+
+    def __call__(self, slot: CRBMMinibatch) -> None:
+        lr, mom, lr_decay = self.lr, self.mom, self.lr_decay
+        step = lr / slot.nb
+        # Autoregressive weights: vel_A <- mom vel_A + step past^T diff  (one dgemm).
+        accumulate_product_(self.vel_A, step, slot.past, slot.diff, mom)
+        if lr_decay:
+            _daxpy(self._A_flat, self._vel_A_flat, a=-lr_decay)
+        self.A2 += self.vel_A
+        # Top weights: [<v0 h0> - <v1 h1>].
+        np.dot(slot.v0.T, slot.h_pos, out=self.grad_W)
+        np.dot(slot.v1.T, slot.h1, out=self.neg_W)
+        self.grad_W -= self.neg_W
+        self.grad_W *= step
+        self.vel_W *= mom
+        self.vel_W += self.grad_W
+        np.multiply(self.W, lr_decay, out=self.tmp_W)
+        self.vel_W -= self.tmp_W
+        self.W += self.vel_W
+        # Biases (no decay).
+        np.sum(slot.diff, axis=0, out=self.grad_b)
+        self.grad_b *= step
+        self.vel_b *= mom
+        self.vel_b += self.grad_b
+        self.b += self.vel_b
+        np.sum(slot.h_pos, axis=0, out=self.grad_c)
+        np.sum(slot.h1, axis=0, out=self.tmp_c)
+        self.grad_c -= self.tmp_c
+        self.grad_c *= step
+        self.vel_c *= mom
+        self.vel_c += self.grad_c
+        self.c += self.vel_c
+
+
+def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray | None) -> dict[str, np.ndarray]:
+    """CD-k training of the conditional RBM on the windows ``t`` of ``V`` (T, H) (see
+    :func:`training_windows`); the maths is :class:`tdbn.models.crbm.ConditionalRBM`'s.
+
+    ``settings`` carries the hyperparameters (``n_hidden``, ``order``, ...) as attributes;
+    ``control`` (T, n_hidden) clamps the top layer, None leaves it free. Returns the fitted
+    attributes (``autoregressive_``, ``weights_``, ``visible_bias_``, ``hidden_bias_``,
+    ``n_features_in_``, ``reconstruction_error_``).
+    """
+    rng = np.random.default_rng(settings.random_state)
+    T, H = V.shape
+    K2, order, cd_k = settings.n_hidden, settings.order, settings.cd_k
+    n_win = windows.size
+    batch = min(settings.batch_size, n_win)
+    lr, mom = float(settings.learning_rate), float(settings.momentum)
+    clamped = control is not None
+
+    # Initialisation: weights N(0, 0.01^2), biases zero.
+    W = rng.normal(0.0, 0.01, size=(H, K2))
+    A2 = rng.normal(0.0, 0.01, size=(order * H, H))  # [A[0]; ...; A[order-1]]
+    b, c = np.zeros(H), np.zeros(K2)
+    update = CRBMUpdater(A2, b, W, c, lr, mom, float(settings.weight_decay))
+
+    # Training windows: current frame, past frames (most recent first), control.
+    cur_all = V[windows]
+    past_all = np.empty((n_win, order * H))
+    for k in range(order):
+        past_all[:, k * H : (k + 1) * H] = V[windows - k - 1]
+    ctrl_all = control[windows] if clamped else None
+
+    order_buf = np.arange(n_win)
+    uniforms = np.empty((cd_k, n_win, K2))
+    slots = []
+    for start in range(0, n_win, batch):
+        nb = min(batch, n_win - start)
+        slot = CRBMMinibatch(nb, H, K2, order, clamped)
+        slot.uniforms = uniforms[:, start : start + nb]
+        slots.append((order_buf[start : start + nb], slot))
+    errors = np.zeros(settings.n_epochs)
+    scale = 1.0 / (n_win * H)
+    progress = None
+    if settings.verbose:
+        from tqdm.auto import tqdm
+
+        progress = tqdm(total=settings.n_epochs, desc="CRBM", file=sys.stderr, unit="epoch")
+    take = np.take
+    try:
+        with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
+            for epoch in range(settings.n_epochs):
+                rng.shuffle(order_buf)
+                rng.random(out=uniforms)
+                sq_err = 0.0
+                for rows, slot in slots:
+                    take(cur_all, rows, axis=0, out=slot.v0)
+                    take(past_all, rows, axis=0, out=slot.past)
+                    if clamped:
+                        take(ctrl_all, rows, axis=0, out=slot.control)
+                    sq_err += slot.cd(A2, b, W, c)
+                    update(slot)
+                error = sq_err * scale
+                errors[epoch] = error
+                finite = np.isfinite(error) and np.isfinite(A2.sum() + W.sum() + b.sum())
+                if not finite or error > settings.max_error:
+                    raise TrainingDivergedError(
+                        f"CRBM diverged at epoch {epoch + 1} of {settings.n_epochs}: "
+                        f"reconstruction error {error:g}"
+                    )
+                if progress is not None:
+                    progress.update(1)
+                    progress.set_postfix(error=f"{error:.4g}", refresh=False)
+    finally:
+        if progress is not None:
+            progress.close()
+    return {
+        "autoregressive_": A2.reshape(order, H, H), "weights_": W, "visible_bias_": b, "hidden_bias_": c,
+        "n_features_in_": H, "reconstruction_error_": errors,
+    }

@@ -34,6 +34,7 @@ rule preprocess:
     params:
         section=section_json,
         root=CMU_ROOT,
+    priority: 10
     log:
         "results/logs/{experiment}/preprocess.log",
     benchmark:

@@ -13,6 +13,8 @@ rule train_rbm:
         ),
     params:
         section=section_json,
+    # the models feed most of the DAG: train them before the light jobs queue up behind them
+    priority: 10
     log:
         "results/logs/{experiment}/train_rbm.log",
     benchmark:
@@ -32,6 +34,7 @@ rule encode:
         "results/{experiment}/hidden.h5",
     params:
         section=section_json,
+    priority: 10
     log:
         "results/logs/{experiment}/encode.log",
     benchmark:
@@ -56,6 +59,7 @@ rule train_crbm:
     params:
         section=section_json,
         hidden=lambda wildcards, input: input_flags(input, ["hidden"]),
+    priority: 10
     log:
         "results/logs/{experiment}/train_crbm.log",
     benchmark:

@@ -117,14 +117,28 @@ def nearest_frames(
     if reference_md.shape[0] == 0:
         raise ValueError("reference has no frames")
     n, m = frames_nd.shape[0], reference_md.shape[0]
-    chunk = max(1, int(max_block_elements) // max(1, m * frames_nd.shape[1]))
+    # Two passes, exact: a matrix product ranks every pair by |a|^2 + |b|^2 - 2 a.b (fast,
+    # rounded), then rms_distance itself is computed for the few pairs within the product's
+    # rounding bound of each row's minimum; the argmin among them (first on ties) is the
+    # argmin of the direct computation over all pairs, bit for bit.
+    ref_sq = np.einsum("md,md->m", reference_md, reference_md)
+    chunk = max(1, int(max_block_elements) // max(1, m))
     index = np.empty(n, dtype=np.intp)
     distance = np.empty(n, dtype=float)
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
-        d_nm = rms_distance(frames_nd[start:stop, None, :], reference_md[None, :, :])
-        index[start:stop] = np.argmin(d_nm, axis=1)
-        distance[start:stop] = d_nm[np.arange(stop - start), index[start:stop]]
+        block = frames_nd[start:stop]
+        frame_sq = np.einsum("nd,nd->n", block, block)
+        approx_nm = frame_sq[:, None] + ref_sq[None, :] - 2.0 * (block @ reference_md.T)
+        # |error| of each approximate square distance <= ~2 (D + 2) eps (|a|^2 + |b|^2); 1e-12 covers D < 2000
+        slack = 1e-12 * (frame_sq + ref_sq.max()) + 1e-300
+        rows, cols = np.nonzero(approx_nm <= approx_nm.min(axis=1, keepdims=True) + 2.0 * slack[:, None])
+        exact = rms_distance(block[rows], reference_md[cols])
+        # per row: smallest exact distance, then smallest reference index (nonzero gives cols ascending)
+        order = np.lexsort((cols, exact, rows))
+        first = order[np.r_[True, rows[order][1:] != rows[order][:-1]]]
+        index[start + rows[first]] = cols[first]
+        distance[start + rows[first]] = exact[first]
     return index, distance
 
 

@@ -36,7 +36,6 @@ from matplotlib.testing.exceptions import ImageComparisonFailure
 
 from tdbn.cli import figures as figure_commands
 from tdbn.render import figures, plots
-from tdbn.motion.acclaim import read_asf
 from tdbn.artifacts import Artifact
 from tdbn.measures.metrics import Experiment
 

@@ -90,7 +90,7 @@ def test_training_stages_import_no_scikit_learn():
         "import sys\n"
         "from tdbn.experiments import stages\n"
         "from tdbn.models import training\n"
-        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & {{'sklearn', 'pandas', 'matplotlib'}}))\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'sklearn', 'pandas', 'matplotlib'}))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]", f"the training stages import {out.strip()}"
@@ -112,3 +112,17 @@ def test_training_functions_fit_what_the_estimators_fit():
     theirs = ConditionalRBM(n_hidden=2, order=2, n_epochs=4, cd_k=2, random_state=1).fit(V, clips, control)
     for name, value in ours.items():
         np.testing.assert_array_equal(value, getattr(theirs, name), err_msg=name)
+
+
+def test_figure_jobs_and_the_dag_import_no_table_library():
+    # a figure job needs matplotlib only; building the DAG needs neither (tdbn.render.catalogue)
+    code = (
+        "import sys\n"
+        "from tdbn.render import catalogue\n"
+        "dag = sorted({m.split('.')[0] for m in sys.modules} & {'matplotlib', 'pandas', 'sklearn'})\n"
+        "from tdbn.render import figures\n"
+        "job = sorted({m.split('.')[0] for m in sys.modules} & {'pandas', 'sklearn', 'scipy'})\n"
+        "print(dag, job)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[] []", f"the DAG / a figure job import {out.strip()}"

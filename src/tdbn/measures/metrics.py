@@ -13,14 +13,16 @@ import json
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from tdbn.measures import analysis
 from tdbn.artifacts import Artifact, read_artifact
 from tdbn.experiments.scenarios import segment_starts
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 # The training motions are short (1.5 to 3 cycles), so generated periods are
 # compared after a settling transient and over a long stretch.
@@ -90,6 +92,7 @@ class Summary:
         return value
 
     def table(self) -> pd.DataFrame:
+        import pandas as pd
         return pd.DataFrame(self.rows, columns=["metric", "value", "target", "ok"])
 
 
@@ -227,6 +230,7 @@ ANALYSES: list[tuple[Callable[[Experiment], dict[str, pd.DataFrame]], tuple[str,
 
 def analyse(exp: Experiment) -> dict[str, pd.DataFrame]:
     """All tables of one experiment: ``summary`` (every analysis's rows) and the detail tables."""
+    import pandas as pd
     tables: dict[str, pd.DataFrame] = {}
     summaries = []
     for function, scenarios in ANALYSES:
@@ -333,6 +337,7 @@ def switch_rows(exp: Experiment, scenario: str, tolerance: float = 0.15) -> list
 
 def sweep_table(exp: Experiment, scenario: str = "bifurcation_sweep") -> pd.DataFrame:
     """One row per run of the sweep: level, start gait, the gait it ends on."""
+    import pandas as pd
     artifact = exp.generated[scenario]
     runs = exp.normalized(scenario)
     levels = artifact["level"][:, -1]
@@ -401,6 +406,7 @@ def gait_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
 
 def bend_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
     """How far each bend scenario gets into the bend, and that it ends running (thesis 5.4)."""
+    import pandas as pd
     summary = Summary()
     tables: dict[str, pd.DataFrame] = {}
     deepest_index, deepest = analysis.deepest_pose(exp.training, exp.clip_index, exp.clip_names.index("bend"))
@@ -452,6 +458,7 @@ EVERY_PHASE_SHARE = 0.9
 def every_phase_table(exp: Experiment, deepest: np.ndarray, scenario: str = "bend_from_every_phase") -> pd.DataFrame:
     """One row per run of the bend entered from every walk phase: its switch frame, how
     close it gets to the deepest bend pose, and whether it ends running."""
+    import pandas as pd
     motion = exp.generated[scenario]["motion"]
     rows = []
     for number, run in enumerate(exp.normalized(scenario)):

@@ -43,6 +43,9 @@ groups:
   train_crbm: train
   generate: scenarios
   analyse: scenarios
-  figure: scenarios
+  figures_walk: scenarios
+  figures_walk_root: scenarios
+  figures_walk_run: scenarios
+  figures_three_motions: scenarios
   animate: scenarios
   export_motion: scenarios

@@ -16,6 +16,8 @@ rule analyse:
         ),
     params:
         section=section_json,
+    # the slow leaves (analyse, animate, figure: 1-3 s) before the fast exports, so none is left for the end
+    priority: 2
     log:
         "results/logs/{experiment}/analyse.log",
     benchmark:

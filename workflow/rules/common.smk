@@ -110,16 +110,21 @@ def clip_files(wildcards):
     return [ancient(f) for f in files]
 
 
+def generated_of(cell):
+    return [artefact(cell, f"generated/{scenario}.h5") for scenario in SECTIONS[cell]["scenarios"]]
+
+
 def generated_files(wildcards):
-    return [
-        artefact(wildcards.experiment, f"generated/{scenario}.h5")
-        for scenario in SECTIONS[wildcards.experiment]["scenarios"]
-    ]
+    return generated_of(wildcards.experiment)
+
+
+def skeleton_path(cell):
+    """The copy of the first clip's ASF the preprocess stage wrote beside the cell's (shared) data.h5."""
+    return os.path.join(os.path.dirname(artefact(cell, "data.h5")), "skeleton.asf")
 
 
 def skeleton_file(wildcards):
-    """The copy of the first clip's ASF the preprocess stage wrote beside the (shared) data.h5."""
-    return os.path.join(os.path.dirname(artefact(wildcards.experiment, "data.h5")), "skeleton.asf")
+    return skeleton_path(wildcards.experiment)
 
 
 def scenario_outputs(pattern):

@@ -11,6 +11,8 @@ rule generate:
     params:
         section=section_json,
         tdbn=lambda wildcards, input: input_flags(input, ["rbm", "hidden"]),
+    # below the training (10), above the jobs that read it: the scenarios unblock everything else
+    priority: 5
     log:
         "results/logs/{experiment}/generate_{scenario}.log",
     benchmark:

@@ -16,6 +16,7 @@ rule animate:
     params:
         section=section_json,
         root=CMU_ROOT,
+    priority: 2
     log:
         "results/logs/{experiment}/animate_{scenario}.log",
     benchmark:

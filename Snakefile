@@ -7,6 +7,11 @@ from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
+# Every rule runs on one core (threads: 1), so BLAS gets one thread: a pool of threads per job
+# costs about 0.1 s of CPU at start-up in each of the DAG's jobs (half a light job's CPU), and
+# two jobs side by side would otherwise spin each other's BLAS threads off the two cores.
+shell.prefix("set -euo pipefail; export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1; ")
+
 
 configfile: "config.yaml"
 

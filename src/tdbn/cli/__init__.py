@@ -52,21 +52,28 @@ def _add_stage(sub, name: str, help_text: str, *options: tuple[str, dict]) -> ar
     return parser
 
 
-def build_parser() -> argparse.ArgumentParser:
+# command -> (module of tdbn.cli, function adding its subparser): imported only when needed,
+# so that a stage job (135 per DAG) does not import what the other commands use
+_COMMAND_MODULES = {
+    "validate": ("acclaim", "add_validate"), "positions": ("acclaim", "add_positions"),
+    "export": ("export", "add_export"), "animate": ("export", "add_animate"),
+    "figures": ("figures", "add_figures"), "play": ("player", "add_play"),
+    "fill": ("fill", "add_fill"), "fill-table": ("fill", "add_fill_table"),
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line; with ``command``, only that command's module is imported
+    (the other commands are still known, with their options, unless they live in a module)."""
+    import importlib
+
     parser = argparse.ArgumentParser(prog="tdbn", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"tdbn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    from tdbn.cli import acclaim, export, figures, fill, player
-
-    acclaim.add_validate(sub)
-    acclaim.add_positions(sub)
-    export.add_export(sub)
-    export.add_animate(sub)
-    figures.add_figures(sub)
-    player.add_play(sub)
-    fill.add_fill(sub)
-    fill.add_fill_table(sub)
+    for name, (module, adder) in _COMMAND_MODULES.items():
+        if command is None or command not in _COMMAND_MODULES or command == name:
+            getattr(importlib.import_module(f"tdbn.cli.{module}"), adder)(sub)
 
     inspect = sub.add_parser("inspect", help="print an HDF5 file's provenance, groups, datasets and attributes")
     inspect.add_argument("files", nargs="+")
@@ -161,8 +168,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from tdbn.errors import user_errors
 
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(words[0] if words and not words[0].startswith("-") else None)
+    args = parser.parse_args(words)
     try:
         return int(args.func(args) or 0)
     except user_errors() as exc:

@@ -16,18 +16,18 @@ from tdbn.models.trained import TrainedCRBM, TrainedRBM
 HEAVY = ("sklearn", "scipy", "pandas", "matplotlib")
 
 
+def heavy_imports(statements: str, libraries) -> list[str]:
+    """Which of ``libraries`` a fresh interpreter has imported after running ``statements``."""
+    code = f"import sys\n{statements}\nprint(','.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({tuple(libraries)!r}))))\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    return [name for name in out.strip().split(",") if name]
+
+
 def test_stage_commands_import_no_heavy_library():
     # What `python -m tdbn preprocess|encode|generate ...` imports before it runs the stage.
-    code = (
-        "import sys\n"
-        "from tdbn.cli import build_parser\n"
-        "build_parser()\n"
-        "from tdbn.experiments import stages\n"
-        "from tdbn.models import trained, generator\n"
-        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]", f"the stage commands import {out.strip()}"
+    statements = ("from tdbn.cli import build_parser\nbuild_parser()\n"
+                  "from tdbn.experiments import stages\nfrom tdbn.models import trained, generator")
+    assert heavy_imports(statements, HEAVY) == []
 
 
 def _models(seed=0, H=12, NV=5, K2=3, order=3):
@@ -86,14 +86,8 @@ def test_principal_plane_is_bitwise_sklearns_pca():
 
 def test_training_stages_import_no_scikit_learn():
     # `python -m tdbn train-rbm|train-crbm` trains through tdbn.models.training (numpy + BLAS).
-    code = (
-        "import sys\n"
-        "from tdbn.experiments import stages\n"
-        "from tdbn.models import training\n"
-        "print(sorted({m.split('.')[0] for m in sys.modules} & {'sklearn', 'pandas', 'matplotlib'}))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]", f"the training stages import {out.strip()}"
+    statements = "from tdbn.experiments import stages\nfrom tdbn.models import training"
+    assert heavy_imports(statements, ("sklearn", "pandas", "matplotlib")) == []
 
 
 def test_training_functions_fit_what_the_estimators_fit():
@@ -115,14 +109,6 @@ def test_training_functions_fit_what_the_estimators_fit():
 
 
 def test_figure_jobs_and_the_dag_import_no_table_library():
-    # a figure job needs matplotlib only; building the DAG needs neither (tdbn.render.catalogue)
-    code = (
-        "import sys\n"
-        "from tdbn.render import catalogue\n"
-        "dag = sorted({m.split('.')[0] for m in sys.modules} & {'matplotlib', 'pandas', 'sklearn'})\n"
-        "from tdbn.render import figures\n"
-        "job = sorted({m.split('.')[0] for m in sys.modules} & {'pandas', 'sklearn', 'scipy'})\n"
-        "print(dag, job)\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[] []", f"the DAG / a figure job import {out.strip()}"
+    # building the DAG needs no plotting (tdbn.render.catalogue); a figure job needs matplotlib only
+    assert heavy_imports("from tdbn.render import catalogue", ("matplotlib", "pandas", "sklearn")) == []
+    assert heavy_imports("from tdbn.render import figures", ("pandas", "sklearn", "scipy")) == []

@@ -22,7 +22,7 @@ from tdbn.errors import TrainingDivergedError
 from tdbn.models.conditionals import logistic_
 
 __all__ = [
-    "CDSettings", "accumulate_product_", "block_mask", "check_hyperparameters", "fit_crbm", "fit_rbm",
+    "CDSettings", "EpochMonitor", "accumulate_product_", "block_mask", "check_hyperparameters", "fit_crbm", "fit_rbm",
     "training_windows",
 ]
 
@@ -223,6 +223,42 @@ class RBMUpdater:
         self.Wa += velocity
 
 
+class EpochMonitor:
+    """The per-epoch bookkeeping every CD training loop shares: the error history, the
+    divergence guard and the optional tqdm bar (``with EpochMonitor(...) as monitor``).
+
+    :meth:`record` stores epoch ``epoch``'s reconstruction error and raises
+    :class:`TrainingDivergedError` if it, or the parameters (``finite`` False), went
+    non-finite, or the error exceeds ``max_error``.
+    """
+
+    def __init__(self, model: str, n_epochs: int, max_error: float, verbose: bool):
+        self.model, self.n_epochs, self.max_error = model, n_epochs, max_error
+        self.errors = np.zeros(n_epochs)
+        self.progress = None
+        if verbose:
+            from tqdm.auto import tqdm
+
+            self.progress = tqdm(total=n_epochs, desc=model, file=sys.stderr, unit="epoch")
+
+    def __enter__(self) -> EpochMonitor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.progress is not None:
+            self.progress.close()
+
+    def record(self, epoch: int, error: float, finite: bool = True) -> None:
+        self.errors[epoch] = error
+        if not (finite and np.isfinite(error)) or error > self.max_error:
+            raise TrainingDivergedError(
+                f"{self.model} diverged at epoch {epoch + 1} of {self.n_epochs}: reconstruction error {error:g}"
+            )
+        if self.progress is not None:
+            self.progress.update(1)
+            self.progress.set_postfix(error=f"{error:.4g}", refresh=False)
+
+
 def _augment(W, b, c):
     nv, nh = W.shape
     Wa = np.zeros((nv + 1, nh + 1))
@@ -279,14 +315,9 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
     shuffled_3d = shuffled.reshape(n_batches, batch, nv + 1)
     diff = np.empty((n_batches, batch, nv + 1))
     diff_flat = diff.reshape(-1)
-    errors = np.zeros(settings.n_epochs)
     scale = 1.0 / (n_frames * nv)
-    progress = None
-    if settings.verbose:
-        from tqdm.auto import tqdm
-
-        progress = tqdm(total=settings.n_epochs, desc="RBM", file=sys.stderr, unit="epoch")
-    try:
+    monitor = EpochMonitor("RBM", settings.n_epochs, settings.max_error, settings.verbose)
+    with monitor:
         # Minibatch products are tiny: BLAS threads cost more than they give.
         with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
             for epoch in range(settings.n_epochs):
@@ -300,22 +331,10 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
                 # Reconstruction error of the epoch (ones columns cancel, padding is 0).
                 np.subtract(positive, sv_all[:, batch:], out=diff)
                 sq_err = float(np.dot(diff_flat, diff_flat))
-                error = sq_err * scale
-                errors[epoch] = error
-                if not (np.isfinite(error) and np.isfinite(Wa.sum())) or error > settings.max_error:
-                    raise TrainingDivergedError(
-                        f"RBM diverged at epoch {epoch + 1} of {settings.n_epochs}: "
-                        f"reconstruction error {error:g}"
-                    )
-                if progress is not None:
-                    progress.update(1)
-                    progress.set_postfix(error=f"{error:.4g}", refresh=False)
-    finally:
-        if progress is not None:
-            progress.close()
+                monitor.record(epoch, sq_err * scale, np.isfinite(Wa.sum()))
     return {
         "weights_": np.ascontiguousarray(Wa[:nv, :nh]), "visible_bias_": Wa[:nv, nh].copy(),
-        "hidden_bias_": Wa[nv, :nh].copy(), "mask_": mask, "n_features_in_": nv, "reconstruction_error_": errors,
+        "hidden_bias_": Wa[nv, :nh].copy(), "mask_": mask, "n_features_in_": nv, "reconstruction_error_": monitor.errors,
     }
 
 
@@ -462,15 +481,10 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
         slot = CRBMMinibatch(nb, H, K2, order, clamped)
         slot.uniforms = uniforms[:, start : start + nb]
         slots.append((order_buf[start : start + nb], slot))
-    errors = np.zeros(settings.n_epochs)
     scale = 1.0 / (n_win * H)
-    progress = None
-    if settings.verbose:
-        from tqdm.auto import tqdm
-
-        progress = tqdm(total=settings.n_epochs, desc="CRBM", file=sys.stderr, unit="epoch")
+    monitor = EpochMonitor("CRBM", settings.n_epochs, settings.max_error, settings.verbose)
     take = np.take
-    try:
+    with monitor:
         with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
             for epoch in range(settings.n_epochs):
                 rng.shuffle(order_buf)
@@ -483,21 +497,8 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
                         take(ctrl_all, rows, axis=0, out=slot.control)
                     sq_err += slot.cd(A2, b, W, c)
                     update(slot)
-                error = sq_err * scale
-                errors[epoch] = error
-                finite = np.isfinite(error) and np.isfinite(A2.sum() + W.sum() + b.sum())
-                if not finite or error > settings.max_error:
-                    raise TrainingDivergedError(
-                        f"CRBM diverged at epoch {epoch + 1} of {settings.n_epochs}: "
-                        f"reconstruction error {error:g}"
-                    )
-                if progress is not None:
-                    progress.update(1)
-                    progress.set_postfix(error=f"{error:.4g}", refresh=False)
-    finally:
-        if progress is not None:
-            progress.close()
+                monitor.record(epoch, sq_err * scale, np.isfinite(A2.sum() + W.sum() + b.sum()))
     return {
         "autoregressive_": A2.reshape(order, H, H), "weights_": W, "visible_bias_": b, "hidden_bias_": c,
-        "n_features_in_": H, "reconstruction_error_": errors,
+        "n_features_in_": H, "reconstruction_error_": monitor.errors,
     }

@@ -9,14 +9,13 @@ to it, exactly as the TDBN's CRBM clamps its top layer.
 
 from __future__ import annotations
 
-import sys
 
 import numpy as np
 from sklearn.base import BaseEstimator
 
 from tdbn.models.crbm import validate_sequences
-from tdbn.errors import TrainingDivergedError
 from tdbn.models.conditionals import check_fitted, logistic_
+from tdbn.models.training import EpochMonitor
 
 __all__ = ["VisibleCRBM"]
 
@@ -179,13 +178,7 @@ class VisibleCRBM(BaseEstimator):
         past = np.concatenate([V[windows - k - 1] for k in range(order)], axis=1)
         n_win = windows.size
         lr, mom, decay = float(self.learning_rate), float(self.momentum), float(self.weight_decay)
-        errors = np.zeros(self.n_epochs)
-        progress = None
-        if self.verbose:
-            from tqdm.auto import tqdm
-
-            progress = tqdm(total=self.n_epochs, desc="visible CRBM", file=sys.stderr, unit="epoch")
-        try:
+        with EpochMonitor("visible CRBM", self.n_epochs, self.max_error, self.verbose) as monitor:
             with np.errstate(over="ignore", invalid="ignore"):
                 for epoch in range(self.n_epochs):
                     order_rows = rng.permutation(n_win)
@@ -211,19 +204,9 @@ class VisibleCRBM(BaseEstimator):
                             vel *= mom
                             vel += lr * (grad - decay * param) if decays else lr * grad
                             param += vel
-                    error = sq_err / (n_win * D)
-                    errors[epoch] = error
-                    if not np.isfinite(error) or error > self.max_error:
-                        raise TrainingDivergedError(f"visible CRBM diverged at epoch {epoch + 1} of "
-                                                    f"{self.n_epochs}: reconstruction error {error:g}")
-                    if progress is not None:
-                        progress.update(1)
-                        progress.set_postfix(error=f"{error:.4g}", refresh=False)
-        finally:
-            if progress is not None:
-                progress.close()
+                    monitor.record(epoch, sq_err / (n_win * D))
         self.autoregressive_ = A.reshape(order, D, D)
         self.past_to_hidden_ = B.reshape(order, D, K)
         self.weights_, self.visible_bias_, self.hidden_bias_ = W, a, c
-        self.reconstruction_error_ = errors
+        self.reconstruction_error_ = monitor.errors
         return self

@@ -297,3 +297,24 @@ def test_verbose_progress(capsys):
     a, _ = _two_clips()
     ConditionalRBM(n_hidden=2, n_epochs=2, verbose=True, random_state=0).fit(a, np.zeros(len(a), int))
     assert "CRBM" in capsys.readouterr().err
+
+
+def test_history_noise_perturbs_the_past_in_fit_only():
+    """0 (the default) draws nothing: bitwise the model without it; > 0 trains another
+    model, reproducibly; the conditionals (generation) take no noise."""
+    a, b = _two_clips()
+    V, seq = np.concatenate([a, b]), np.repeat([0, 1], len(a))
+    kwargs = dict(n_hidden=3, order=2, n_epochs=10, random_state=4)
+    plain = ConditionalRBM(**kwargs).fit(V, seq)
+    zero = ConditionalRBM(**kwargs, history_noise=0.0).fit(V, seq)
+    noisy = ConditionalRBM(**kwargs, history_noise=0.3).fit(V, seq)
+    again = ConditionalRBM(**kwargs, history_noise=0.3).fit(V, seq)
+    for name in ("autoregressive_", "weights_", "visible_bias_", "hidden_bias_", "reconstruction_error_"):
+        assert np.array_equal(getattr(plain, name), getattr(zero, name)), name
+        assert np.array_equal(getattr(noisy, name), getattr(again, name)), name
+    assert not np.array_equal(plain.autoregressive_, noisy.autoregressive_)
+    past = np.stack([V[1::-1], V[4:2:-1]])
+    np.testing.assert_array_equal(noisy.dynamic_bias(past), noisy.dynamic_bias(past))
+    with pytest.raises(ValueError, match="history_noise"):
+        ConditionalRBM(**kwargs, history_noise=-0.1).fit(V, seq)
+

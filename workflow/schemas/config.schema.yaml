@@ -32,6 +32,7 @@ $defs:
       batch_size: {type: integer, minimum: 1}
       epochs: {type: integer, minimum: 1}
       cd_k: {type: integer, minimum: 1}
+      history_noise: {type: number, minimum: 0, description: "std of Gaussian noise added to the past states during CRBM training only (0: none)"}
   generate:
     type: object
     additionalProperties: false

@@ -172,7 +172,10 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
     spec = section["crbm"]
     control = data["control"] if data["control"].shape[1] else None
     settings = CDSettings(n_hidden=spec["hidden"], order=spec["order"], random_state=stage_seed(section, "crbm"),
-                          verbose=True, **_training_params(spec))
+                          verbose=True, history_noise=spec.get("history_noise", 0.0), **_training_params(spec))
+    if visible and settings.history_noise:
+        raise setting_error(section, "crbm.history_noise", settings.history_noise,
+                            "the visible CRBM takes no history noise: remove it or use model: tdbn")
     windows = training_windows(data["clip_index"], spec["order"])
     if windows.size == 0:
         raise setting_error(section, "crbm.order", spec["order"],
@@ -185,7 +188,8 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
         if visible:  # the baseline trains through its estimator (its own loop, in visible_crbm)
             from tdbn.models.visible_crbm import VisibleCRBM
 
-            model = VisibleCRBM(**asdict(settings)).fit(states, data["clip_index"], control)
+            params = {k: v for k, v in asdict(settings).items() if k != "history_noise"}
+            model = VisibleCRBM(**params).fit(states, data["clip_index"], control)
         else:  # the hidden states are float64 in [0, 1] by construction (ConditionalRBM.fit runs the same)
             model = SimpleNamespace(**fit_crbm(settings, np.asarray(states, dtype=np.float64), windows, control))
     log(f"{section['experiment']}: {'visible ' if visible else ''}CRBM order {spec['order']}, {spec['hidden']} "

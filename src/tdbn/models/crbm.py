@@ -100,6 +100,10 @@ class ConditionalRBM(CRBMConditionals, BaseEstimator):
         control is given to ``fit`` its width must equal ``n_hidden``.
     order : int, default=3
         Number of past states the dynamic bias depends on (at least 1).
+    history_noise : float, default=0
+        Std of Gaussian noise added to the past states of every minibatch during ``fit``
+        only (a denoising history: the dynamics learn to pull a perturbed past back onto
+        the training motion). 0 draws nothing: training is bitwise that without it.
     learning_rate, momentum, weight_decay, batch_size, n_epochs, cd_k, random_state,
     verbose, max_error
         As in :class:`tdbn.models.rbm.GaussianBernoulliRBM` (``n_epochs`` defaults to 100).
@@ -129,6 +133,7 @@ class ConditionalRBM(CRBMConditionals, BaseEstimator):
         random_state=None,
         verbose=False,
         max_error=1e6,
+        history_noise=0.0,
     ):
         self.n_hidden = n_hidden
         self.order = order
@@ -141,6 +146,7 @@ class ConditionalRBM(CRBMConditionals, BaseEstimator):
         self.random_state = random_state
         self.verbose = verbose
         self.max_error = max_error
+        self.history_noise = history_noise
 
     @classmethod
     def from_arrays(cls, autoregressive, weights, visible_bias, hidden_bias, **params):

@@ -42,6 +42,7 @@ class CDSettings:
     verbose: bool = False
     max_error: float = 1e6
     order: int = 3  # the CRBM's only
+    history_noise: float = 0.0  # the CRBM's only
 
 
 def check_hyperparameters(model, integers: dict[str, int], reals=("learning_rate", "momentum",
@@ -459,6 +460,9 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
     batch = min(settings.batch_size, n_win)
     lr, mom = float(settings.learning_rate), float(settings.momentum)
     clamped = control is not None
+    noise = float(settings.history_noise)
+    if noise < 0:
+        raise ValueError(f"history_noise must be >= 0, got {noise}")
 
     # Initialisation: weights N(0, 0.01^2), biases zero.
     W = rng.normal(0.0, 0.01, size=(H, K2))
@@ -493,6 +497,8 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
                 for rows, slot in slots:
                     take(cur_all, rows, axis=0, out=slot.v0)
                     take(past_all, rows, axis=0, out=slot.past)
+                    if noise:  # a denoising history: the past perturbed, the frame to reconstruct not
+                        slot.past += rng.normal(0.0, noise, size=slot.past.shape)
                     if clamped:
                         take(ctrl_all, rows, axis=0, out=slot.control)
                     sq_err += slot.cd(A2, b, W, c)

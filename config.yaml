@@ -51,6 +51,15 @@ experiments:
         asf_sha256: c9f5ff45b4437b279f58b95dacf017afd3135373096274df69436a9354d796cf
     control:
       scheme: none
+    # Departs from the thesis (which adds no noise): Gaussian noise of std 0.4 on the
+    # CRBM's past states during training only (a denoising history) widens the walk
+    # cycle's basin. Perturbed walks back within 2 s over seeds 0-4: 98-100 of 100 (without
+    # it: 79-100, 2 seeds under 95); period 0.95-0.98 of training. Std 0.6 and 0.8 also
+    # bring all 100 back but shrink the perturbation the first frame still shows (median
+    # initial distance < 0.4 on some seeds) and 0.8 slows the period 1.03-1.07x; 0.2
+    # leaves seed 4 at 81 (issue 10 notes).
+    crbm:
+      history_noise: 0.4
     scenarios:
       walk_long:
         seconds: 60
@@ -288,7 +297,7 @@ studies:
   thesis:
     experiments: [walk, walk_run, three_motions]
     variants:
-      thesis_walk: {experiments: [walk], generate.gibbs_iterations: 10}
+      thesis_walk: {experiments: [walk], generate.gibbs_iterations: 10, crbm.history_noise: 0}
       thesis_gait: {experiments: [walk_run], crbm.hidden: 20, crbm.learning_rate: 0.001, crbm.epochs: 100}
       thesis_bend: {experiments: [three_motions], crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
                     crbm.epochs: 100, crbm.cd_k: 1}

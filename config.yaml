@@ -127,18 +127,23 @@ experiments:
     control:
       scheme: gait   # every unit of the 2nd hidden layer (crbm.hidden of them) holds g
       levels: {walk: 0.0, run: 1.0}
-    # One control unit, trained harder than the walk's CRBM: the size of the control
-    # layer is a gain on the gait parameter. 20 units (the thesis's count) switch in one
-    # leap (a frame-to-frame change 1.5x the largest in training) with almost no
-    # hysteresis; 1 unit switches smoothly (the label in under 0.5 s) with a wide
-    # hysteresis and a bistable range, but the complete transition takes 19-27 frames
-    # walk -> run and 40-51 run -> walk over seeds 0-4; 2 units (trained 1000 epochs)
-    # complete both in 16-22 frames but lose the bistable range (issue 10 notes).
-    # The sweep below measures it (see the issue notes for the numbers).
+    # Two control units, their CRBM trained on a noisy history (issue 10). The size of the
+    # control layer is a gain on the gait parameter: 20 units (the thesis's count) switch
+    # in one leap with almost no hysteresis; 1 unit keeps a wide bistable range but
+    # completes run -> walk only in 40-51 frames; 2 units on the clean history complete
+    # both in 12-23 frames but are monostable (the ramps' hysteresis is lag). Departing
+    # from the thesis, each training minibatch adds Gaussian noise of std 0.3 to the
+    # past hidden states (crbm.history_noise; the thesis trains on the clean past): the
+    # model learns to pull a perturbed history back onto each gait's cycle, and, at the
+    # thesis's 100 epochs, keeps a bistable range. Over seeds 0-4: complete transitions
+    # 10-13 frames walk -> run and 14-18 run -> walk, hysteresis 0.30-0.34, bistable
+    # range agrees with the ramps, leap <= 0.3 (noise 0.25 also 5/5; 0.2 and 0.4 lose a
+    # seed or two; 150 or more epochs lose the bistable range or a run -> walk).
     crbm:
-      hidden: 1
+      hidden: 2
       learning_rate: 0.003
-      epochs: 300
+      epochs: 100
+      history_noise: 0.3
     # `results/walk_run/sweeps/control_units.csv`: the model retrained with each size
     sweeps:
       control_units: [1, 2, 5, 10, 20, 50]
@@ -278,27 +283,32 @@ studies:
   ablations:
     experiments: [walk, walk_run]
     variants:
-      visible_crbm: {model: visible_crbm}
+      # the baseline learns from the clean past (Taylor et al.; no history_noise)
+      visible_crbm: {model: visible_crbm, crbm.history_noise: 0.0}
       dense: {rbm.mask: dense}
       order1: {crbm.order: 1}
       order2: {crbm.order: 2}
       order6: {crbm.order: 6}
       hidden_per_part10: {rbm.hidden_per_part: 10}
       hidden_per_part60: {rbm.hidden_per_part: 60}
-      # the control-unit sweep's sizes (walk_run's shipped size is 1)
-      units2: {experiments: [walk_run], crbm.hidden: 2}
+      # the control-unit sweep's sizes (walk_run's shipped size is 2, on a noisy history)
+      units1: {experiments: [walk_run], crbm.hidden: 1}
       units5: {experiments: [walk_run], crbm.hidden: 5}
       units10: {experiments: [walk_run], crbm.hidden: 10}
       units20: {experiments: [walk_run], crbm.hidden: 20}
       units50: {experiments: [walk_run], crbm.hidden: 50}
+      # walk_run's CRBM on the clean past; and the settings shipped before issue 10
+      clean_history: {experiments: [walk_run], crbm.history_noise: 0.0}
+      units1_clean_300epochs: {experiments: [walk_run], crbm.hidden: 1, crbm.epochs: 300, crbm.history_noise: 0.0}
     seeds: [0, 1, 2, 3, 4]
   # The thesis's own settings beside the shipped ones (`snakemake study_thesis`): where the
   # shipped config departs from them (above, per experiment) the claims show the difference.
   thesis:
     experiments: [walk, walk_run, three_motions]
     variants:
-      thesis_walk: {experiments: [walk], generate.gibbs_iterations: 10, crbm.history_noise: 0}
-      thesis_gait: {experiments: [walk_run], crbm.hidden: 20, crbm.learning_rate: 0.001, crbm.epochs: 100}
+      thesis_walk: {experiments: [walk], generate.gibbs_iterations: 10, crbm.history_noise: 0.0}
+      thesis_gait: {experiments: [walk_run], crbm.hidden: 20, crbm.learning_rate: 0.001, crbm.epochs: 100,
+                    crbm.history_noise: 0.0}
       thesis_bend: {experiments: [three_motions], crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
                     crbm.epochs: 100, crbm.cd_k: 1}
     seeds: [0, 1, 2, 3, 4]

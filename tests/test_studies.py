@@ -87,11 +87,11 @@ def test_no_work_done_twice(config):
     seed3 = owners["studies/robustness/shipped/seed3/walk"]
     assert seed3["data.h5"] == "walk"
     assert seed3["rbm.h5"] == seed3["crbm.h5"] == seed3["metrics"] == "studies/robustness/shipped/seed3/walk"
-    # the sweep's 1-unit variant is walk_run's model: only its metrics (fewer scenarios) are its own
-    units1 = owners["walk_run_units1"]
-    assert {units1[name] for name in ("data.h5", "rbm.h5", "hidden.h5", "crbm.h5")} == {"walk_run"}
-    assert units1["generated/walk_to_run.h5"] == "walk_run"
-    assert units1["metrics"] == "walk_run_units1"
+    # the sweep's 2-unit variant is walk_run's model: only its metrics (fewer scenarios) are its own
+    units2 = owners["walk_run_units2"]
+    assert {units2[name] for name in ("data.h5", "rbm.h5", "hidden.h5", "crbm.h5")} == {"walk_run"}
+    assert units2["generated/walk_to_run.h5"] == "walk_run"
+    assert units2["metrics"] == "walk_run_units2"
     # the ablation's 5 units at seed 0 share the sweep's variant's model; every size shares
     # walk_run's RBM (it sees the angles, not the control)
     assert owners["studies/ablations/units5/seed0/walk_run"]["crbm.h5"] == "walk_run_units5"

@@ -102,8 +102,9 @@ class ConditionalRBM(CRBMConditionals, BaseEstimator):
         Number of past states the dynamic bias depends on (at least 1).
     history_noise : float, default=0
         Std of Gaussian noise added to the past states of every minibatch during ``fit``
-        only (a denoising history: the dynamics learn to pull a perturbed past back onto
-        the training motion). 0 draws nothing: training is bitwise that without it.
+        only, clipped to [0, 1] (a denoising history: the dynamics learn to pull a
+        perturbed past back onto the training motion). Drawn from a second generator
+        (seeded ``[random_state, 1]``), so 0 leaves every other draw, and the result, unchanged.
     learning_rate, momentum, weight_decay, batch_size, n_epochs, cd_k, random_state,
     verbose, max_error
         As in :class:`tdbn.models.rbm.GaussianBernoulliRBM` (``n_epochs`` defaults to 100).

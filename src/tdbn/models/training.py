@@ -463,6 +463,12 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
     noise = float(settings.history_noise)
     if noise < 0:
         raise ValueError(f"history_noise must be >= 0, got {noise}")
+    # the noise has its own stream: the main draws (order, samples) are the same with or without it
+    noise_rng = None
+    if noise:
+        seed = settings.random_state
+        noise_rng = (np.random.default_rng([int(seed), 1]) if isinstance(seed, Integral)
+                     else rng.spawn(1)[0])  # a Generator or None: a child stream (spawning draws nothing)
 
     # Initialisation: weights N(0, 0.01^2), biases zero.
     W = rng.normal(0.0, 0.01, size=(H, K2))
@@ -497,8 +503,9 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
                 for rows, slot in slots:
                     take(cur_all, rows, axis=0, out=slot.v0)
                     take(past_all, rows, axis=0, out=slot.past)
-                    if noise:  # a denoising history: the past perturbed, the frame to reconstruct not
-                        slot.past += rng.normal(0.0, noise, size=slot.past.shape)
+                    if noise:  # a denoising history: the past perturbed (in [0, 1]), the frame to reconstruct not
+                        slot.past += noise * noise_rng.standard_normal(slot.past.shape)
+                        np.clip(slot.past, 0.0, 1.0, out=slot.past)
                     if clamped:
                         take(ctrl_all, rows, axis=0, out=slot.control)
                     sq_err += slot.cd(A2, b, W, c)

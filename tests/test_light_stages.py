@@ -30,6 +30,14 @@ def test_stage_commands_import_no_heavy_library():
     assert heavy_imports(statements, HEAVY) == []
 
 
+def test_a_stage_command_builds_only_its_own_parser():
+    # `python -m tdbn generate ...` imports none of the other commands' modules (player, export, ...)
+    code = ("import sys\nfrom tdbn.cli import build_parser\nbuild_parser('generate')\n"
+            "print(sorted(m for m in sys.modules if m.startswith('tdbn.cli.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", f"a stage command imports {out.strip()}"
+
+
 def _models(seed=0, H=12, NV=5, K2=3, order=3):
     rng = np.random.default_rng(seed)
     rbm_arrays = (rng.normal(size=(NV, H)), rng.normal(size=NV), rng.normal(size=H), rng.random((NV, H)) < 0.5)

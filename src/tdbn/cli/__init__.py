@@ -63,17 +63,13 @@ _COMMAND_MODULES = {
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The whole command line; with ``command``, only that command's module is imported
-    (the other commands are still known, with their options, unless they live in a module)."""
+    """The whole command line; with ``command`` (the first word of argv), only what that
+    command needs: the module of a command in :data:`_COMMAND_MODULES`, none for a stage."""
     import importlib
 
     parser = argparse.ArgumentParser(prog="tdbn", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"tdbn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-
-    for name, (module, adder) in _COMMAND_MODULES.items():
-        if command is None or command not in _COMMAND_MODULES or command == name:
-            getattr(importlib.import_module(f"tdbn.cli.{module}"), adder)(sub)
 
     inspect = sub.add_parser("inspect", help="print an HDF5 file's provenance, groups, datasets and attributes")
     inspect.add_argument("files", nargs="+")
@@ -123,6 +119,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     study.add_argument("--study", required=True, help="a name under studies:")
     study.add_argument("--output", required=True, help="folder: results/studies/<study>")
     study.set_defaults(func=_run_study_tables)
+
+    # a stage command (defined above) needs none of these modules; an unknown one or none
+    # (help, errors) lists them all
+    every = command not in sub.choices and command not in _COMMAND_MODULES
+    for name, (module, adder) in _COMMAND_MODULES.items():
+        if every or command == name:
+            getattr(importlib.import_module(f"tdbn.cli.{module}"), adder)(sub)
     return parser
 
 

@@ -122,6 +122,7 @@ def nearest_frames(
     # rounding bound of each row's minimum; the argmin among them (first on ties) is the
     # argmin of the direct computation over all pairs, bit for bit.
     ref_sq = np.einsum("md,md->m", reference_md, reference_md)
+    ref_sq_max = ref_sq.max()
     chunk = max(1, int(max_block_elements) // max(1, m))
     index = np.empty(n, dtype=np.intp)
     distance = np.empty(n, dtype=float)
@@ -131,7 +132,7 @@ def nearest_frames(
         frame_sq = np.einsum("nd,nd->n", block, block)
         approx_nm = frame_sq[:, None] + ref_sq[None, :] - 2.0 * (block @ reference_md.T)
         # |error| of each approximate square distance <= ~2 (D + 2) eps (|a|^2 + |b|^2); 1e-12 covers D < 2000
-        slack = 1e-12 * (frame_sq + ref_sq.max()) + 1e-300
+        slack = 1e-12 * (frame_sq + ref_sq_max) + 1e-300
         rows, cols = np.nonzero(approx_nm <= approx_nm.min(axis=1, keepdims=True) + 2.0 * slack[:, None])
         exact = rms_distance(block[rows], reference_md[cols])
         # per row: smallest exact distance, then smallest reference index (nonzero gives cols ascending)

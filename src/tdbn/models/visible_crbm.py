@@ -9,7 +9,6 @@ to it, exactly as the TDBN's CRBM clamps its top layer.
 
 from __future__ import annotations
 
-
 import numpy as np
 from sklearn.base import BaseEstimator
 

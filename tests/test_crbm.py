@@ -315,3 +315,22 @@ def test_history_noise_perturbs_the_past_in_fit_only():
     assert not np.array_equal(plain.autoregressive_, noisy.autoregressive_)
     with pytest.raises(ValueError, match="history_noise"):
         ConditionalRBM(**kwargs, history_noise=-0.1).fit(V, seq)
+
+
+def test_frame_kernels_have_the_bits_of_the_conditionals():
+    """The Generator's kernels keep the logistic's argument halved (exact in binary
+    floating point): their probabilities are those of the public methods, bit for bit."""
+    rng = np.random.default_rng(7)
+    order, H, K = 3, 40, 6
+    crbm = ConditionalRBM.from_arrays(rng.normal(scale=0.3, size=(order, H, H)), rng.normal(size=(H, K)),
+                                      rng.normal(size=H), rng.normal(size=K))
+    kernels = crbm._frame_kernels()
+    past = rng.random((5, order, H))
+    top = rng.random((5, K))
+    visible = rng.random((5, H))
+    half_dyn = kernels.dynamic_bias(past.reshape(5, order * H), np.empty((5, H)))
+    np.testing.assert_array_equal(2.0 * half_dyn, crbm.dynamic_bias(past))
+    np.testing.assert_array_equal(kernels.visible_probability(top, half_dyn, np.empty((5, H))),
+                                  crbm.visible_probability(top, crbm.dynamic_bias(past)))
+    np.testing.assert_array_equal(kernels.top_probability(visible, np.empty((5, K)), None),
+                                  crbm.top_probability(visible))

@@ -82,6 +82,30 @@ def test_past_shift_most_recent_first(models):
     np.testing.assert_array_equal(gen.past[:, 1:], past[:, :-1])
 
 
+@pytest.mark.parametrize("runs", [1, 3])
+def test_every_step_matches_reference_across_the_past_buffers_wrap(models, runs):
+    """One run keeps its past in a ring that is copied back every RING_SLACK frames, a
+    batch in two alternating buffers: every step, before and after a wrap, is the
+    reference step of the past the generator reports."""
+    from tdbn.models.generator import RING_SLACK
+
+    rbm, crbm = models
+    gen = Generator(rbm, crbm, _past(R=runs), gibbs_iterations=2)
+    mask = np.zeros(H, bool)
+    mask[:4] = True
+    for frame in range(RING_SLACK + 2 * ORDER + 3):
+        control = np.array([1.0, 0.0, 0.5]) if frame % 3 == 0 else None
+        clamp = (mask, np.full(H, 0.25)) if frame % 5 == 0 else None
+        before = gen.past
+        v, x, after = _reference_step(rbm, crbm, before, control, iterations=2, clamp=clamp)
+        hidden, angles = gen.step(control, clamp)
+        np.testing.assert_allclose(hidden, v, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(angles, x, rtol=0, atol=1e-11)
+        np.testing.assert_array_equal(gen.past[:, 1:], before[:, :-1])
+        np.testing.assert_array_equal(gen.past[:, 0], hidden)
+    assert gen.frame == RING_SLACK + 2 * ORDER + 3
+
+
 def test_clamped_units_obey_the_clamp_at_every_step(models):
     rbm, crbm = models
     mask = np.zeros(H, bool)

@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "CRBMConditionals", "RBMConditionals", "check_fitted", "crbm_fitted_attributes", "logistic_",
-    "rbm_fitted_attributes",
+    "CRBMConditionals", "CRBMFrameKernels", "RBMConditionals", "check_fitted", "crbm_fitted_attributes",
+    "logistic_", "rbm_fitted_attributes",
 ]
 
 
@@ -101,7 +101,10 @@ class RBMConditionals:
 
     def _decode(self, hidden, out):
         """:meth:`decode` unchecked, into ``out`` (the Generator's per-frame kernel)."""
-        np.matmul(hidden, self.weights_.T, out=out)
+        if hidden.ndim == 2:  # np.dot: the same BLAS call as matmul's here, a microsecond less per call
+            np.dot(hidden, self.weights_.T, out=out)
+        else:
+            np.matmul(hidden, self.weights_.T, out=out)
         out += self.visible_bias_
         return out
 
@@ -175,6 +178,10 @@ class CRBMConditionals:
         out += self.hidden_bias_
         return logistic_(out)
 
+    def _frame_kernels(self) -> CRBMFrameKernels:
+        """The Generator's per-frame kernels, their arrays prepared from the fitted ones."""
+        return CRBMFrameKernels(self)
+
     def sample_visible_(self, probabilities, rng, uniforms):
         """A binary sample of ``probabilities``, written over them (``uniforms`` a buffer of their shape)."""
         rng.random(out=uniforms)
@@ -198,3 +205,51 @@ class CRBMConditionals:
             - hidden_top @ self.hidden_bias_
             - np.sum((visible @ self.weights_) * hidden_top, axis=-1)
         )
+
+
+class CRBMFrameKernels:
+    """A fitted CRBM's conditionals as the Generator runs them every frame, bit for bit
+    those of :class:`CRBMConditionals`, with one pass over the data fewer per logistic.
+
+    The logistic is ``sigmoid(x) = (1 + tanh(x / 2)) / 2`` (:func:`logistic_`); the
+    kernels keep ``x / 2`` instead of ``x``: with the weights and biases halved once
+    here, the products give ``x / 2`` directly. Halving is exact in binary floating
+    point (it commutes with every rounding, short of subnormals), so ``a @ (W / 2) +
+    c / 2`` has the bits of ``(a @ W + c) / 2``. :meth:`dynamic_bias` therefore returns
+    ``b* / 2``, which :meth:`visible_probability` expects. The arrays are copies taken
+    at construction: refitting the model needs new kernels.
+    """
+
+    def __init__(self, model: CRBMConditionals):
+        A = model.autoregressive_
+        self.half_stacked_autoregressive = 0.5 * A.reshape(A.shape[0] * A.shape[1], A.shape[2])  # (order*H, H)
+        self.half_visible_bias = 0.5 * model.visible_bias_  # (H,)
+        self.half_weights = 0.5 * model.weights_  # (H, K2)
+        self.half_weights_T = self.half_weights.T  # (K2, H)
+        self.half_hidden_bias = 0.5 * model.hidden_bias_  # (K2,)
+
+    def dynamic_bias(self, past_flat, out):
+        """``out <- b* / 2 = (b + past_flat @ A_stacked) / 2``; ``past_flat`` (R, order * H)."""
+        np.dot(past_flat, self.half_stacked_autoregressive, out=out)
+        out += self.half_visible_bias
+        return out
+
+    def visible_probability(self, hidden_top, half_dynamic_bias, out):
+        """``out <- sigmoid(b* + hidden_top @ W^T)`` from ``b* / 2``."""
+        np.dot(hidden_top, self.half_weights_T, out=out)
+        out += half_dynamic_bias
+        return _logistic_of_half_(out)
+
+    def top_probability(self, visible, out, past_flat):
+        """``out <- sigmoid(c + visible @ W)``; ``past_flat`` is unused (no past-to-top weights)."""
+        np.dot(visible, self.half_weights, out=out)
+        out += self.half_hidden_bias
+        return _logistic_of_half_(out)
+
+
+def _logistic_of_half_(half_x: np.ndarray) -> np.ndarray:
+    """In place: ``x / 2 <- sigmoid(x)``; :func:`logistic_` after its halving step."""
+    np.tanh(half_x, out=half_x)
+    half_x *= 0.5
+    half_x += 0.5
+    return half_x

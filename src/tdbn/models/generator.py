@@ -10,7 +10,9 @@ The model-specific part is a small interface, which the TDBN's
 :class:`~tdbn.models.visible_crbm.VisibleCRBM` both provide: ``autoregressive_``
 (order, S, S) and ``weights_`` (S, K) for the shapes, ``dynamic_bias(past)``,
 ``visible_probability(h, dyn)`` (the state's conditional mean given the top layer and
-the past), ``top_probability(v, past=)`` and ``sample_visible_(mean, rng, scratch)``;
+the past), ``top_probability(v, past=)``, ``sample_visible_(mean, rng, scratch)`` and
+``_frame_kernels()`` (the same three conditionals, unchecked, as the Generator calls
+them every frame: :class:`~tdbn.models.conditionals.CRBMFrameKernels` for the TDBN);
 decoding a state to angles is the RBM's ``decode`` (TDBN) or none (``rbm=None``: the
 visible CRBM's state is the angles).
 """
@@ -30,6 +32,10 @@ _MODES = ("mean_field", "stochastic")
 
 # From this many runs on, a batch's per-frame product is large enough for BLAS threads.
 BATCH_THREADS_FROM = 32
+
+# One run's ring of past states has room for this many frames before its window is
+# copied back to the end.
+RING_SLACK = 512
 
 
 def past_hidden_runs(past_hidden) -> int:
@@ -83,7 +89,8 @@ class Generator:
     * ``clamp = (mask (H,) bool, values (R, H) or (H,))`` forces the masked units of
       ``v`` to the given values after every update of ``v`` (so inside the Gibbs
       iterations too) and hence before the shift into the past.
-    * the past shifts by one frame (``past[:, 0] = v``) in place;
+    * the past shifts by one frame (``past[:, 0] = v``; nothing is copied for one run,
+      whose past is a window sliding down a ring buffer);
       ``angles = rbm.decode(v)``, de-normalised if a normalizer is given.
     """
 
@@ -113,6 +120,7 @@ class Generator:
         A = crbm.autoregressive_
         self.order, self.n_hidden = A.shape[0], A.shape[1]
         self.n_top = crbm.weights_.shape[1]
+        self._kernels = crbm._frame_kernels()
         if rbm is not None and rbm.weights_.shape[1] != self.n_hidden:
             raise ValueError(
                 f"RBM has {rbm.weights_.shape[1]} hidden units, CRBM {self.n_hidden} visibles"
@@ -126,10 +134,26 @@ class Generator:
             )
         self.n_runs = R = past.shape[0]
         H = self.n_hidden
-        # Past as one C-contiguous (R, order, H) buffer shifted in place; its flat
-        # (R, order * H) view times the stacked A is the dynamic bias in one product.
-        self._past = np.ascontiguousarray(past)
-        self._past_flat = self._past.reshape(R, self.order * H)  # a view: shifts show through
+        # One run: the past lives in a ring of (1, order + slack, H); the window of a frame
+        # is ring[:, p:p + order] (most recent first) and the new state is written at
+        # p - 1, so nothing shifts; every `slack` frames (p = 0) the window is copied back
+        # to the end. A batch: two contiguous (R, order, H) buffers take turns, the new
+        # window written from the old one (a ring's strided rows slow the batch's
+        # product by ~15 %). Each window's flat (R, order * H) view, made once, times the
+        # stacked A is the dynamic bias in one product.
+        self._ring_mode = R == 1
+        if self._ring_mode:
+            self._slack = max(self.order, RING_SLACK)
+            self._ring = np.empty((R, self._slack + self.order, H))
+            self._ring[:, self._slack :] = past
+            self._windows = [self._ring[:, p : p + self.order].reshape(R, self.order * H)
+                             for p in range(self._slack + 1)]
+            self._slots = [self._ring[:, p] for p in range(self._slack + 1)]
+            self._p = self._slack
+        else:
+            self._buffers = [np.ascontiguousarray(past), np.empty_like(past)]
+            self._windows = [buffer.reshape(R, self.order * H) for buffer in self._buffers]
+            self._p = 0  # the buffer holding the current window
         self._dyn = np.empty((R, H))
         self._v = np.empty((R, H))
         self._h = np.empty((R, self.n_top))
@@ -147,7 +171,9 @@ class Generator:
     @property
     def past(self) -> np.ndarray:
         """Copy of the current past hidden states, (R, order, H), most recent first."""
-        return self._past.copy()
+        if self._ring_mode:
+            return self._ring[:, self._p : self._p + self.order].copy()
+        return self._buffers[self._p].copy()
 
     # ---------------------------------------------------------------- internals
     def _sample_(self, probabilities, uniforms):
@@ -208,13 +234,21 @@ class Generator:
         return angles
 
     def _advance(self, control, clamp):
-        """One frame of the CRBM: the new hidden state, shifted into the past (a view of a buffer)."""
-        crbm, stochastic = self.crbm, self._stochastic
+        """One frame of the CRBM: the new hidden state, now the past's most recent (a view of a buffer)."""
+        crbm, kernels, stochastic = self.crbm, self._kernels, self._stochastic
         if clamp is not None:
             clamp = self._check_clamp(clamp)
-        v, h, past_flat = self._v, self._h, self._past_flat
-        # the models' unchecked kernels: the buffers' shapes were checked once, in __init__
-        dyn = crbm._dynamic_bias(past_flat, self._dyn)
+        p = self._p
+        if self._ring_mode:
+            if p == 0:  # the ring is full: the window goes back to its end
+                self._ring[:, self._slack :] = self._ring[:, : self.order]
+                p = self._slack
+            past_flat, v, recent = self._windows[p], self._slots[p - 1], self._slots[p]
+        else:
+            past_flat, v, recent = self._windows[p], self._v, self._buffers[p][:, 0]
+        h = self._h
+        # the model's per-frame kernels, unchecked: the buffers' shapes were checked once, in __init__
+        dyn = kernels.dynamic_bias(past_flat, self._dyn)
         if control is not None:
             control = np.asarray(control, dtype=np.float64)
             if control.shape not in ((self.n_top,), (self.n_runs, self.n_top)):
@@ -222,27 +256,36 @@ class Generator:
                     f"control must have shape ({self.n_top},) or ({self.n_runs}, {self.n_top}), "
                     f"got {control.shape}"
                 )
-            crbm._visible_probability(np.broadcast_to(control, h.shape), dyn, v)
+            kernels.visible_probability(np.broadcast_to(control, h.shape), dyn, v)
             if stochastic:
                 crbm.sample_visible_(v, self.rng, self._u_v)
             if clamp is not None:
                 self._clamp_(v, clamp)
         else:
-            np.copyto(v, self._past[:, 0])
-            if clamp is not None:
+            # Gibbs from v = the most recent past state (read in place when nothing alters it)
+            if clamp is None:
+                start = recent
+            else:
+                start = v
+                np.copyto(v, recent)
                 self._clamp_(v, clamp)
             for _ in range(self.gibbs_iterations):
-                crbm._top_probability(v, h, past_flat)
+                kernels.top_probability(start, h, past_flat)
                 if stochastic:
                     self._sample_(h, self._u_h)
-                crbm._visible_probability(h, dyn, v)
+                kernels.visible_probability(h, dyn, v)
                 if stochastic:
                     crbm.sample_visible_(v, self.rng, self._u_v)
                 if clamp is not None:
                     self._clamp_(v, clamp)
-        past = self._past
-        past[:, 1:] = past[:, :-1]  # overlapping in-place shift (numpy buffers it)
-        past[:, 0] = v
+                start = v
+        if self._ring_mode:
+            self._p = p - 1
+        else:
+            current, new = self._buffers[p], self._buffers[1 - p]
+            new[:, 1:] = current[:, :-1]
+            new[:, 0] = v
+            self._p = 1 - p
         self.frame += 1
         return v
 

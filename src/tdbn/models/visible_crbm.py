@@ -9,6 +9,8 @@ to it, exactly as the TDBN's CRBM clamps its top layer.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 from sklearn.base import BaseEstimator
 
@@ -111,6 +113,11 @@ class VisibleCRBM(BaseEstimator):
         return self._top_probability(visible, out, None if past is None else self._past_flat(past))
 
     # The unchecked per-frame kernels of the three methods above (the Generator's fast path).
+    def _frame_kernels(self):
+        """The Generator's per-frame kernels: this model's own (its visibles are Gaussian)."""
+        return SimpleNamespace(dynamic_bias=self._dynamic_bias, visible_probability=self._visible_probability,
+                               top_probability=self._top_probability)
+
     def _dynamic_bias(self, past_flat, out):
         D = self.autoregressive_.shape[1]
         np.dot(past_flat, self.autoregressive_.reshape(-1, D), out=out)

@@ -208,7 +208,8 @@ experiments:
       # the pelvis height (root TY) stands at 17.74 (median of frames 0-39), drops
       # more than 0.25 below it at frame 68, bottoms out at 11.17 at frame 145 and is
       # back within 0.25 at frame 239. We keep 60-246, a few frames of standing either side.
-      # `python -m tdbn bend-window subjects/02/02_06.amc` recomputes these numbers.
+      # `python -m tdbn bend-window <cmu_root>/subjects/02/02.asf <cmu_root>/subjects/02/02_06.amc`
+      # recomputes these numbers (and lists the other five bends).
       - name: bend
         asf: subjects/02/02.asf
         amc: subjects/02/02_06.amc

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from tdbn.motion import acclaim
-from tdbn.motion.acclaim import AcclaimError, Motion, bend_window, read_amc, read_asf, values_from_angles, write_amc
+from tdbn.motion.acclaim import AcclaimError, Motion, bend_window, bend_windows, read_amc, read_asf, values_from_angles, write_amc
 from tdbn.cli.acclaim import add_positions, add_validate
 
 REPO = Path(__file__).resolve().parents[1]
@@ -433,6 +433,24 @@ def test_bend_window_02_06(cmu_root, skeleton):
     assert bend_window(motion, skeleton) == (68, 145, 239)
     with pytest.raises(ValueError):
         bend_window(motion, drop=100.0)
+    windows = bend_windows(motion)
+    assert [(start, stop) for start, _, stop in windows] == [
+        (68, 239), (378, 578), (712, 905), (1042, 1227), (1375, 1562), (1697, 1882)]
+    assert windows[0] == (68, 145, 239)
+    height = motion.values["root"][:, skeleton.root_order.index("TY")]
+    assert all(start < lowest < stop and height[lowest] == height[start:stop].min() for start, lowest, stop in windows)
+    assert bend_windows(motion, drop=100.0) == []
+
+
+def test_bend_window_command_lists_every_bend(cmu_root, capsys):
+    from tdbn.cli import main
+
+    folder = cmu_root / "subjects" / "02"
+    assert main(["bend-window", str(folder / "02.asf"), str(folder / "02_06.amc")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f"{folder / '02_06.amc'}: standing pelvis height 17.74")
+    assert len(lines) == 7 and lines[1].split()[:6] == ["bend", "1:", "frames", "68-239", "lowest", "145"]
+    assert main(["bend-window", str(folder / "02.asf"), str(folder / "02_01.amc")]) == 1
 
 
 # ----------------------------------------------------------------------------- CLI

@@ -56,6 +56,7 @@ def _add_stage(sub, name: str, help_text: str, *options: tuple[str, dict]) -> ar
 # so that a stage job (135 per DAG) does not import what the other commands use
 _COMMAND_MODULES = {
     "validate": ("acclaim", "add_validate"), "positions": ("acclaim", "add_positions"),
+    "bend-window": ("acclaim", "add_bend_window"),
     "export": ("export", "add_export"), "animate": ("export", "add_animate"),
     "figures": ("figures", "add_figures"), "play": ("player", "add_play"),
     "fill": ("fill", "add_fill"), "fill-table": ("fill", "add_fill_table"),

@@ -1,11 +1,12 @@
-"""CLI handlers for the Acclaim commands: ``validate`` and ``positions``.
+"""CLI handlers for the Acclaim commands: ``validate``, ``positions`` and ``bend-window``.
 
-``tdbn.cli`` registers them with ``add_validate(subparsers)`` and
-``add_positions(subparsers)``; each sets ``func`` so that ``args.func(args)`` runs it
-and returns the exit status.
+``tdbn.cli`` registers them with ``add_validate(subparsers)``, ``add_positions(subparsers)``
+and ``add_bend_window(subparsers)``; each sets ``func`` so that ``args.func(args)`` runs
+it and returns the exit status.
 
     python -m tdbn validate ASF [AMC ...] [--fps 120]
     python -m tdbn positions ASF AMC -o OUT.h5
+    python -m tdbn bend-window ASF AMC [--drop 0.25] [--standing-frames 40]
 """
 
 from __future__ import annotations
@@ -17,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from tdbn.motion.acclaim import AcclaimError, read_amc, read_asf
+from tdbn.motion.acclaim import AcclaimError, bend_windows, pelvis_height, read_amc, read_asf
 from tdbn.files import atomic_output
 from tdbn.motion.kinematics import forward_kinematics
 
-__all__ = ["add_validate", "run_validate", "add_positions", "run_positions"]
+__all__ = ["add_bend_window", "add_positions", "add_validate", "run_bend_window", "run_positions", "run_validate"]
 
 
 def add_validate(subparsers) -> argparse.ArgumentParser:
@@ -70,6 +71,42 @@ def _ground_summary(skeleton, motion) -> str:
     lowest = positions[:, foot_joints(skeleton), 1].min(axis=1)
     return (f"lowest foot height {lowest.min():.4f} to {lowest.max():.4f} (spread {np.ptp(lowest):.4f}), "
             f"root path {path_length(skeleton, motion.root):.1f} units")
+
+
+def add_bend_window(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "bend-window",
+        help="the bends of an AMC motion (pelvis drops), to choose a bend clip's frames",
+        description="Print the standing pelvis height (median root TY of the first frames) and, per "
+        "bend (a stretch with TY more than --drop below it), its first frame below, lowest frame and "
+        "first frame back (0-based, at the file's frame rate). Exit status 1 if there is none.",
+    )
+    p.add_argument("asf", help="ASF skeleton file")
+    p.add_argument("amc", help="AMC motion file")
+    p.add_argument("--drop", type=float, default=0.25, help="ASF length units below standing (default 0.25)")
+    p.add_argument("--standing-frames", type=int, default=40, help="frames of the standing start (default 40)")
+    p.set_defaults(func=run_bend_window)
+    return p
+
+
+def run_bend_window(args: argparse.Namespace) -> int:
+    try:
+        skeleton = read_asf(args.asf)
+        motion = read_amc(args.amc, skeleton)
+    except AcclaimError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    height_f, standing = pelvis_height(motion, skeleton, args.standing_frames)
+    windows = bend_windows(motion, skeleton, standing_frames=args.standing_frames, drop=args.drop)
+    print(f"{args.amc}: standing pelvis height {standing:.2f} (median of frames 0-{args.standing_frames - 1}), "
+          f"{len(motion.values['root'])} frames")
+    for number, (start, lowest, stop) in enumerate(windows, 1):
+        print(f"bend {number}: frames {start}-{stop} lowest {lowest} (height {height_f[lowest]:.2f})")
+    if not windows:
+        print(f"error: {args.amc}: the pelvis never drops {args.drop} below its standing height {standing:.2f}: "
+              f"lower --drop", file=sys.stderr)
+        return 1
+    return 0
 
 
 def add_positions(subparsers) -> argparse.ArgumentParser:

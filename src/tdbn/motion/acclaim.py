@@ -41,6 +41,8 @@ __all__ = [
     "write_amc",
     "values_from_angles",
     "bend_window",
+    "bend_windows",
+    "pelvis_height",
 ]
 
 ROOT = "root"
@@ -827,28 +829,40 @@ def write_amc(path: str | os.PathLike, motion_or_values: Motion | Mapping[str, n
 # --------------------------------------------------------------------------- helpers
 
 
+def pelvis_height(motion: Motion, skeleton: Skeleton | None, standing_frames: int) -> tuple[np.ndarray, float]:
+    """Root ``TY`` per frame (T,) and its median over the first ``standing_frames`` frames."""
+    skeleton = skeleton if skeleton is not None else motion.skeleton
+    height_f = motion.values[ROOT][:, skeleton.root_order.index("TY")]
+    return height_f, float(np.median(height_f[:standing_frames]))
+
+
+def bend_windows(motion: Motion, skeleton: Skeleton | None = None, *, standing_frames: int = 40,
+                 drop: float = 0.25) -> list[tuple[int, int, int]]:
+    """Every bend of a clip, from the pelvis height (root ``TY``).
+
+    The standing height is the median TY of the first ``standing_frames`` frames; a
+    bend is a maximal contiguous stretch of frames with TY < standing - ``drop``
+    (ASF length units, as the AMC gives them). Returns, per bend in order, 0-based
+    frame indices ``(start_drop, lowest_frame, end_rise)``: the first frame below the
+    threshold, the lowest frame of the stretch, and the first frame back at or above
+    it (so ``frames[start_drop:end_rise]`` is the stretch; ``end_rise`` is the clip
+    length if it never rises). CMU 02_06 has six: (68, 145, 239), (378, ., 578), ...
+    """
+    height_f, standing = pelvis_height(motion, skeleton, standing_frames)
+    below_f = np.concatenate([[False], height_f < standing - drop, [False]])
+    edges = np.flatnonzero(np.diff(below_f.astype(np.int8)))  # starts and stops, alternating
+    return [(int(start), start + int(np.argmin(height_f[start:stop])), int(stop))
+            for start, stop in zip(edges[::2], edges[1::2])]
+
+
 def bend_window(motion: Motion, skeleton: Skeleton | None = None, *, standing_frames: int = 40,
                 drop: float = 0.25) -> tuple[int, int, int]:
-    """First bend of a clip, from the pelvis height (root ``TY``).
-
-    The standing height is the median TY of the first ``standing_frames`` frames; the
-    bend is the first contiguous stretch of frames with TY < standing - ``drop``
-    (ASF length units, as the AMC gives them). Returns 0-based frame indices
-    ``(start_drop, lowest_frame, end_rise)``: the first frame below the threshold,
-    the lowest frame of the stretch, and the first frame back at or above the
-    threshold (so ``frames[start_drop:end_rise]`` is the stretch; ``end_rise`` is the
-    clip length if it never rises). For CMU 02_06 that is (68, 145, 239).
+    """The first of :func:`bend_windows`: for CMU 02_06, (68, 145, 239).
 
     Raises ValueError when the clip never drops that far.
     """
-    skeleton = skeleton if skeleton is not None else motion.skeleton
-    height_f = motion.values[ROOT][:, skeleton.root_order.index("TY")]
-    standing = float(np.median(height_f[:standing_frames]))
-    below_f = height_f < standing - drop
-    if not below_f.any():
+    windows = bend_windows(motion, skeleton, standing_frames=standing_frames, drop=drop)
+    if not windows:
+        standing = pelvis_height(motion, skeleton, standing_frames)[1]
         raise ValueError(f"{motion.path}: the pelvis never drops {drop} below its standing height {standing:.3f}")
-    start = int(np.argmax(below_f))
-    above_after = np.flatnonzero(~below_f[start:])
-    stop = start + int(above_after[0]) if above_after.size else below_f.shape[0]
-    lowest = start + int(np.argmin(height_f[start:stop]))
-    return start, lowest, stop
+    return windows[0]

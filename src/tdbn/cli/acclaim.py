@@ -73,6 +73,16 @@ def _ground_summary(skeleton, motion) -> str:
             f"root path {path_length(skeleton, motion.root):.1f} units")
 
 
+def _read_motion(args: argparse.Namespace):
+    """``(skeleton, motion)`` of ``args.asf`` and ``args.amc``, or None with the located error printed."""
+    try:
+        skeleton = read_asf(args.asf)
+        return skeleton, read_amc(args.amc, skeleton)
+    except AcclaimError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return None
+
+
 def add_bend_window(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "bend-window",
@@ -90,12 +100,10 @@ def add_bend_window(subparsers) -> argparse.ArgumentParser:
 
 
 def run_bend_window(args: argparse.Namespace) -> int:
-    try:
-        skeleton = read_asf(args.asf)
-        motion = read_amc(args.amc, skeleton)
-    except AcclaimError as err:
-        print(f"error: {err}", file=sys.stderr)
+    read = _read_motion(args)
+    if read is None:
         return 1
+    skeleton, motion = read
     height_f, standing = pelvis_height(motion, skeleton, args.standing_frames)
     windows = bend_windows(motion, skeleton, standing_frames=args.standing_frames, drop=args.drop)
     print(f"{args.amc}: standing pelvis height {standing:.2f} (median of frames 0-{args.standing_frames - 1}), "
@@ -124,12 +132,10 @@ def add_positions(subparsers) -> argparse.ArgumentParser:
 
 
 def run_positions(args: argparse.Namespace) -> int:
-    try:
-        skeleton = read_asf(args.asf)
-        motion = read_amc(args.amc, skeleton)
-    except AcclaimError as err:
-        print(f"error: {err}", file=sys.stderr)
+    read = _read_motion(args)
+    if read is None:
         return 1
+    skeleton, motion = read
     names, positions_tj3 = forward_kinematics(skeleton, motion)
     try:
         write_positions_h5(args.output, names, positions_tj3, source_asf=str(args.asf), source_amc=str(args.amc))

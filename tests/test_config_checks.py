@@ -102,6 +102,13 @@ def test_order_against_the_clip_lengths(config, cmu_root):
     ("walk", {"scenarios.perturbed.runs": 100000}, "scenarios.perturbed.runs = 100000: 100000 runs of 80 frames make"),
     ("walk_run", {"scenarios.walk_to_run.schedule": [{"hold": "run", "seconds": 2}]},
      "scenarios.walk_to_run.schedule = [{\"hold\": \"run\", \"seconds\": 2}]: its analysis reads a schedule"),
+    # the bend analysis reads the motions asked for, so the bend's onset may be a ramp
+    ("three_motions", {"scenarios.bend_complete.schedule": [
+        {"hold": "walk", "seconds": 3}, {"ramp": "bend", "seconds": 0.5}, {"hold": "bend", "seconds": 2},
+        {"hold": "run", "seconds": 4}]}, None),
+    ("three_motions", {"scenarios.bend_complete.schedule": [
+        {"hold": "walk", "seconds": 3}, {"hold": "run", "seconds": 4}]},
+     "its analysis reads a schedule whose hold or ramp segments ask for walk, bend, run in turn"),
     ("walk_run", {"scenarios.transitions_stochastic.runs": 1}, "transitions_stochastic.runs = 1: its analysis "
      "compares runs"),
     ("walk", {"rbm.learning_rate": float("nan")}, "experiment walk: rbm.learning_rate = nan: not a finite number"),

@@ -30,3 +30,28 @@ def test_bend_from_every_phase_every_run_must_end_running():
     rows = {row["metric"]: row for row in every_phase_rows(phase_table(np.full(48, 0.3), running))}
     assert rows["bend_from_every_phase_end_running"]["value"] == 47
     assert rows["bend_from_every_phase_end_running"]["ok"] is False
+
+
+def test_bend_metrics_read_the_switches_from_the_motion_asked_for():
+    """A ramp onset splits the bend into two segments; the bend and run starts stay the
+    first frames asking for each (the schedule's segment starts would put the run at the hold)."""
+    import json
+    from pathlib import Path
+
+    from tdbn.measures.metrics import Experiment, bend_metrics
+
+    fixtures = Path(__file__).parent / "fixtures" / "three_motions"
+    scenarios = ("bend_complete", "bend_interrupted_mid", "bend_interrupted_early")
+    exp = Experiment.load(fixtures / "data.h5", [fixtures / "generated" / f"{s}.h5" for s in scenarios])
+    before = bend_metrics(exp)
+    spec = json.loads(exp.generated["bend_complete"].attrs["scenario"])
+    spec["schedule"] = [{"hold": "walk", "seconds": 3}, {"ramp": "bend", "seconds": 0.5},
+                        {"hold": "bend", "seconds": 2.0}, {"hold": "run", "seconds": 4}]
+    exp.generated["bend_complete"].attrs["scenario"] = json.dumps(spec)
+    after = bend_metrics(exp)
+    complete = after["bend"].set_index("scenario").loc["bend_complete"]
+    motion = exp.generated["bend_complete"]["motion"][0]
+    assert complete["bend_start_frame"] == np.flatnonzero(motion == "bend")[0] == 120
+    assert complete["run_start_frame"] == np.flatnonzero(motion == "run")[0] == 220
+    pd.testing.assert_frame_equal(before["bend"], after["bend"])
+    pd.testing.assert_frame_equal(before["summary"], after["summary"])

@@ -362,10 +362,13 @@ def _check_settings(section: dict[str, Any]) -> None:
 
 
 # What the analyses (tdbn.measures.metrics) read of the contract's scenarios, by name:
-# the clips they label with, the least schedule (kinds of the first segments), the
-# least runs and seconds. Another scenario name is generated but not analysed.
+# the clips they label with, the least schedule (kinds of the first segments, or the
+# motions its hold and ramp segments ask for in turn, a motion's consecutive segments
+# counted once), the least runs and seconds. Another scenario name is generated but not analysed.
 _SWITCH = {"clips": ("walk", "run"), "schedule": ("hold", "hold")}
-_BEND = {"clips": ("walk", "bend", "run"), "schedule": ("hold", "hold", "hold")}
+# the bend analysis finds the bend and the run from the frames' motion labels, so the
+# bend's onset (or the run's) may be a ramp: walk, then bend, then run
+_BEND = {"clips": ("walk", "bend", "run"), "motions": ("walk", "bend", "run")}
 ANALYSED_SCENARIOS: dict[str, dict[str, Any]] = {
     "walk_long": {"clips": ("walk",), "seconds": 3.0},  # 2 s to settle, then the cycle
     "perturbed": {"clips": ("walk",)},
@@ -430,6 +433,12 @@ def _check_analysed(section: dict[str, Any], names: list[str]) -> None:
         if len(schedule) < len(kinds) or any(kind not in segment for kind, segment in zip(kinds, schedule)):
             raise setting_error(section, f"{key}.schedule", schedule, f"its analysis reads a schedule that starts "
                                 f"with {len(kinds)} segments of kind {', '.join(kinds)}: give them")
+        motions = needs.get("motions", ())
+        asked = [segment.get("hold", segment.get("ramp")) for segment in schedule]
+        merged = [m for i, m in enumerate(asked) if i == 0 or m != asked[i - 1]]
+        if tuple(merged[: len(motions)]) != tuple(motions):
+            raise setting_error(section, f"{key}.schedule", schedule, f"its analysis reads a schedule whose hold "
+                                f"or ramp segments ask for {', '.join(motions)} in turn: give them")
         if spec.get("runs", 1) < needs.get("runs", 1):
             raise setting_error(section, f"{key}.runs", spec.get("runs", 1),
                                 f"its analysis compares runs: give at least {needs['runs']}")

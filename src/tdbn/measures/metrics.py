@@ -417,7 +417,12 @@ def bend_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
             continue
         run = exp.normalized(scenario)[0]
         labels = exp.labels(run)
-        starts = segment_starts(_spec(exp, scenario), exp.fps)
+        # where the control starts asking for the bend and then for the run (a hold's
+        # switch or a ramp's first frame): its motion labels, as for the phase runs
+        asked = exp.generated[scenario]["motion"][0]
+        bend_start = int(np.flatnonzero(asked == "bend")[0])
+        run_start = bend_start + int(np.flatnonzero(asked[bend_start:] == "run")[0])
+        starts = [0, bend_start, run_start]
         closest, frame = analysis.closest_approach(run, deepest)
         rows.append({"scenario": scenario, "bend_start_frame": starts[1], "run_start_frame": starts[2],
                      "closest_to_deepest": closest, "closest_frame": frame,

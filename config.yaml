@@ -303,6 +303,39 @@ studies:
       clean_history: {experiments: [walk_run], crbm.history_noise: 0.0}
       units1_clean_300epochs: {experiments: [walk_run], crbm.hidden: 1, crbm.epochs: 300, crbm.history_noise: 0.0}
     seeds: [0, 1, 2, 3, 4]
+  # The bend's onset (`snakemake study_onset`): the shipped scenarios switch the control
+  # from walk to bend in one step, as the thesis and the player do; these variants ramp it
+  # over 0.5 to 2 s, each bend as long as the shipped one (ramp, then hold), an
+  # interrupted bend ramping over all of its 0.25 s or 0.1 s. Generation only: every
+  # variant runs the shipped cells' models. Seeds 5-9 too: which seeds fail is the model's.
+  onset:
+    experiments: [three_motions]
+    variants:
+      ramp_0s5:
+        scenarios.bend_complete.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.5}, {hold: bend, seconds: 2}, {hold: run, seconds: 4}]
+        scenarios.bend_interrupted_mid.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.25}, {hold: run, seconds: 4}]
+        scenarios.bend_interrupted_early.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.1}, {hold: run, seconds: 4}]
+        scenarios.bend_from_every_phase.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.5}, {hold: bend, seconds: 2}, {hold: run, seconds: 3}]
+        scenarios.bend_hold.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.5}, {hold: bend, seconds: 5.5}]
+      ramp_1s:
+        scenarios.bend_complete.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.0}, {hold: bend, seconds: 1.5}, {hold: run, seconds: 4}]
+        scenarios.bend_interrupted_mid.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.25}, {hold: run, seconds: 4}]
+        scenarios.bend_interrupted_early.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.1}, {hold: run, seconds: 4}]
+        scenarios.bend_from_every_phase.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.0}, {hold: bend, seconds: 1.5}, {hold: run, seconds: 3}]
+        scenarios.bend_hold.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.0}, {hold: bend, seconds: 5}]
+      ramp_1s5:
+        scenarios.bend_complete.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.5}, {hold: bend, seconds: 1}, {hold: run, seconds: 4}]
+        scenarios.bend_interrupted_mid.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.25}, {hold: run, seconds: 4}]
+        scenarios.bend_interrupted_early.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.1}, {hold: run, seconds: 4}]
+        scenarios.bend_from_every_phase.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.5}, {hold: bend, seconds: 1}, {hold: run, seconds: 3}]
+        scenarios.bend_hold.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.5}, {hold: bend, seconds: 4.5}]
+      ramp_2s:
+        scenarios.bend_complete.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 2.0}, {hold: bend, seconds: 0.5}, {hold: run, seconds: 4}]
+        scenarios.bend_interrupted_mid.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.25}, {hold: run, seconds: 4}]
+        scenarios.bend_interrupted_early.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.1}, {hold: run, seconds: 4}]
+        scenarios.bend_from_every_phase.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 2.0}, {hold: bend, seconds: 0.5}, {hold: run, seconds: 3}]
+        scenarios.bend_hold.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 2.0}, {hold: bend, seconds: 4}]
+    seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   # The thesis's own settings beside the shipped ones (`snakemake study_thesis`): where the
   # shipped config departs from them (above, per experiment) the claims show the difference.
   thesis:

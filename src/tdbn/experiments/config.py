@@ -435,8 +435,8 @@ def _check_analysed(section: dict[str, Any], names: list[str]) -> None:
                                 f"with {len(kinds)} segments of kind {', '.join(kinds)}: give them")
         motions = needs.get("motions", ())
         asked = [segment.get("hold", segment.get("ramp")) for segment in schedule]
-        merged = [m for i, m in enumerate(asked) if i == 0 or m != asked[i - 1]]
-        if tuple(merged[: len(motions)]) != tuple(motions):
+        in_turn = [m for i, m in enumerate(asked) if i == 0 or m != asked[i - 1]]  # a ramp then a hold: one
+        if motions and tuple(in_turn[: len(motions)]) != motions:
             raise setting_error(section, f"{key}.schedule", schedule, f"its analysis reads a schedule whose hold "
                                 f"or ramp segments ask for {', '.join(motions)} in turn: give them")
         if spec.get("runs", 1) < needs.get("runs", 1):

@@ -404,6 +404,12 @@ def gait_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
     return tables
 
 
+def first_asked(motion_t: np.ndarray, name: str, after: int = 0) -> int:
+    """First frame from ``after`` on whose control asks for motion ``name`` (a hold's switch
+    or a ramp's first frame), from a generated file's per-frame ``motion`` labels (T,)."""
+    return after + int(np.flatnonzero(motion_t[after:] == name)[0])
+
+
 def bend_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
     """How far each bend scenario gets into the bend, and that it ends running (thesis 5.4)."""
     import pandas as pd
@@ -417,17 +423,14 @@ def bend_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
             continue
         run = exp.normalized(scenario)[0]
         labels = exp.labels(run)
-        # where the control starts asking for the bend and then for the run (a hold's
-        # switch or a ramp's first frame): its motion labels, as for the phase runs
         asked = exp.generated[scenario]["motion"][0]
-        bend_start = int(np.flatnonzero(asked == "bend")[0])
-        run_start = bend_start + int(np.flatnonzero(asked[bend_start:] == "run")[0])
-        starts = [0, bend_start, run_start]
+        bend_start = first_asked(asked, "bend")
+        run_start = first_asked(asked, "run", bend_start)
         closest, frame = analysis.closest_approach(run, deepest)
-        rows.append({"scenario": scenario, "bend_start_frame": starts[1], "run_start_frame": starts[2],
+        rows.append({"scenario": scenario, "bend_start_frame": bend_start, "run_start_frame": run_start,
                      "closest_to_deepest": closest, "closest_frame": frame,
                      "frames_in_bend": analysis.frames_in(labels, "bend"),
-                     "walk_before_fraction": analysis.fraction_labelled(labels, "walk", slice(0, starts[1])),
+                     "walk_before_fraction": analysis.fraction_labelled(labels, "walk", slice(0, bend_start)),
                      "run_last_second_fraction": analysis.fraction_labelled(labels, "run",
                                                                             slice(-int(exp.fps), None))})
         summary.add(f"{scenario}_closest_to_deepest", closest,
@@ -467,7 +470,7 @@ def every_phase_table(exp: Experiment, deepest: np.ndarray, scenario: str = "ben
     motion = exp.generated[scenario]["motion"]
     rows = []
     for number, run in enumerate(exp.normalized(scenario)):
-        switch = int(np.flatnonzero(motion[number] == "bend")[0])
+        switch = first_asked(motion[number], "bend")
         closest, frame = analysis.closest_approach(run, deepest)
         rows.append({"run": number, "bend_start_frame": switch, "closest_to_deepest": closest,
                      "closest_frame": frame,

@@ -35,10 +35,15 @@ def logistic_(x: np.ndarray, sign: float = 1.0) -> np.ndarray:
     returns 0 rather than a tiny positive number). Returns ``x``.
     """
     x *= 0.5
-    np.tanh(x, out=x)
-    x *= 0.5 * sign
-    x += 0.5 * sign
-    return x
+    return _logistic_of_half_(x, sign)
+
+
+def _logistic_of_half_(half_x: np.ndarray, sign: float = 1.0) -> np.ndarray:
+    """In place: ``x / 2 <- sign * sigmoid(x)``; :func:`logistic_` after its halving step."""
+    np.tanh(half_x, out=half_x)
+    half_x *= 0.5 * sign
+    half_x += 0.5 * sign
+    return half_x
 
 
 def rbm_fitted_attributes(weights, visible_bias, hidden_bias, mask=None) -> dict[str, np.ndarray]:
@@ -141,7 +146,9 @@ class CRBMConditionals:
         flat = past.reshape(past.shape[:-2] + (order * H,))
         if out is None:
             out = np.empty(flat.shape[:-1] + (H,))
-        return self._dynamic_bias(flat, out)
+        np.dot(flat, self.autoregressive_.reshape(order * H, H), out=out)
+        out += self.visible_bias_
+        return out
 
     def visible_probability(self, hidden_top, dynamic_bias, out=None):
         """``p(v = 1 | h, past) = sigmoid(b* + h @ W^T)``, shape (R, H)."""
@@ -149,7 +156,9 @@ class CRBMConditionals:
         hidden_top = np.asarray(hidden_top, dtype=np.float64)
         if out is None:
             out = np.empty(hidden_top.shape[:-1] + self.visible_bias_.shape)
-        return self._visible_probability(hidden_top, dynamic_bias, out)
+        np.dot(hidden_top, self.weights_.T, out=out)
+        out += dynamic_bias
+        return logistic_(out)
 
     def top_probability(self, visible, out=None, past=None):
         """``p(h = 1 | v) = sigmoid(c + v @ W)``, shape (R, K2); ``past`` is unused (no past-to-top weights)."""
@@ -157,29 +166,13 @@ class CRBMConditionals:
         visible = np.asarray(visible, dtype=np.float64)
         if out is None:
             out = np.empty(visible.shape[:-1] + self.hidden_bias_.shape)
-        return self._top_probability(visible, out, None)
-
-    # The per-frame kernels behind the three methods above, unchecked: the Generator calls
-    # them with its own buffers every frame, where the checks cost a third of a frame.
-    def _dynamic_bias(self, past_flat, out):
-        """``out <- b + past_flat @ A_stacked``; ``past_flat`` (R, order * H)."""
-        A = self.autoregressive_
-        np.dot(past_flat, A.reshape(A.shape[0] * A.shape[1], A.shape[2]), out=out)
-        out += self.visible_bias_
-        return out
-
-    def _visible_probability(self, hidden_top, dynamic_bias, out):
-        np.dot(hidden_top, self.weights_.T, out=out)
-        out += dynamic_bias
-        return logistic_(out)
-
-    def _top_probability(self, visible, out, past_flat):
         np.dot(visible, self.weights_, out=out)
         out += self.hidden_bias_
         return logistic_(out)
 
     def _frame_kernels(self) -> CRBMFrameKernels:
-        """The Generator's per-frame kernels, their arrays prepared from the fitted ones."""
+        """The Generator's per-frame kernels (the three conditionals above, unchecked, into its
+        buffers, where the checks would cost a third of a frame), prepared from the fitted arrays."""
         return CRBMFrameKernels(self)
 
     def sample_visible_(self, probabilities, rng, uniforms):
@@ -245,11 +238,3 @@ class CRBMFrameKernels:
         np.dot(visible, self.half_weights, out=out)
         out += self.half_hidden_bias
         return _logistic_of_half_(out)
-
-
-def _logistic_of_half_(half_x: np.ndarray) -> np.ndarray:
-    """In place: ``x / 2 <- sigmoid(x)``; :func:`logistic_` after its halving step."""
-    np.tanh(half_x, out=half_x)
-    half_x *= 0.5
-    half_x += 0.5
-    return half_x

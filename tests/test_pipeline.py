@@ -17,6 +17,8 @@ import pytest
 import yaml
 
 from tdbn import artifacts
+from tdbn.experiments.config import experiment_section
+from tdbn.experiments.studies import stage_keys
 
 REPO = Path(__file__).resolve().parents[1]
 SMOKE = REPO / "tests" / "config" / "smoke.yaml"
@@ -94,9 +96,11 @@ def test_every_artefact_keeps_the_contract(smoke_runs):
     config = smoke_config()
     for experiment, spec in config["experiments"].items():
         base = workdir / "results" / experiment
+        keys = stage_keys(experiment_section(config, experiment))
         for name, stage in STAGE_OF.items():
             artifact = artifacts.read_artifact(base / name, stage)  # raises on any departure
             assert artifact.attrs["package_version"]
+            assert artifact.attrs["settings_sha256"] == keys[name]  # the stage key its rule reruns on
         data = artifacts.read_artifact(base / "data.h5", "data")
         rbm = artifacts.read_artifact(base / "rbm.h5", "rbm")
         hidden = artifacts.read_artifact(base / "hidden.h5", "hidden")
@@ -120,6 +124,7 @@ def test_every_artefact_keeps_the_contract(smoke_runs):
             assert H == 150 and generated["angles"].shape == (R, T_gen, D)
             assert generated["control"].shape == (R, T_gen, K)
             assert json.loads(generated.attrs["scenario"])["name"] == scenario
+            assert generated.attrs["settings_sha256"] == keys[f"generated/{scenario}.h5"]
             assert generated.attrs["mode"] in ("mean_field", "stochastic")
             assert R == scenario_spec.get("runs", R)
 
@@ -167,6 +172,43 @@ def assert_same_artefacts(first: Path, second: Path) -> list[Path]:
 
 def test_same_config_and_seed_give_identical_datasets(smoke_runs):
     assert len(assert_same_artefacts(*smoke_runs)) >= 20
+
+
+def planned_jobs(workdir: Path, cmu_root: Path, target: str, overlay: dict | None = None,
+                 overlay_dir: Path | None = None) -> dict[str, int]:
+    """rule -> count of the jobs ``snakemake -n <target>`` plans in ``workdir`` (with ``overlay``,
+    written to ``overlay_dir``)."""
+    overlays = ()
+    if overlay is not None:
+        path = overlay_dir / "overlay.yaml"
+        path.write_text(yaml.safe_dump(overlay))
+        overlays = (path,)
+    command = [arg for arg in snakemake_command(workdir, target, overlays=overlays) if arg not in ("--quiet", "all")]
+    result = subprocess.run([*command, "-n"], env=snakemake_env(cmu_root), capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    output = result.stdout + result.stderr
+    if "Nothing to be done" in output:
+        return {}
+    table = output.split("Job stats:")[1].split("\n\n")[0].splitlines()[3:]  # after the header lines
+    jobs = dict(line.split() for line in table if line.strip())
+    jobs.pop("total")
+    return {rule: int(count) for rule, count in jobs.items()}
+
+
+def test_a_setting_reruns_only_the_stages_it_makes(smoke_runs, cmu_root, tmp_path):
+    """Each stage's rerun trigger is the SHA-256 of the settings that make its artefact
+    (stage_keys), not the whole experiment section."""
+    workdir, target = smoke_runs[0], "results/three_motions/metrics"
+    assert planned_jobs(workdir, cmu_root, target) == {}
+    hold = {"experiments": {"three_motions": {"scenarios": {"bend_hold": {
+        "schedule": [{"hold": "walk", "seconds": 1}, {"hold": "bend", "seconds": 2}]}}}}}
+    assert planned_jobs(workdir, cmu_root, target, hold, tmp_path) == {"generate": 1, "analyse": 1}
+    epochs = {"experiments": {"three_motions": {"crbm": {"epochs": 6}}}}
+    assert planned_jobs(workdir, cmu_root, target, epochs, tmp_path) == {"train_crbm": 1, "generate": 5, "analyse": 1}
+    rbm = {"defaults": {"rbm": {"epochs": 21}}}
+    assert planned_jobs(workdir, cmu_root, target, rbm, tmp_path) == {
+        "train_rbm": 1, "encode": 1, "train_crbm": 1, "generate": 5, "analyse": 1}
 
 
 def test_different_seeds_give_different_weights(smoke_runs, cmu_root, tmp_path):

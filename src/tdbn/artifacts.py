@@ -26,7 +26,17 @@ experiment needs the CMU files:
                    root of the export convention over the training frames
 =================  =====================================================
 
-(files from an older pipeline lack them). Arrays are float64 unless the contract says
+(files from an older pipeline lack them). The pipeline's stages also record the SHA-256
+of the settings that make the artefact (its key in ``tdbn.experiments.studies.stage_keys``,
+which the workflow's rerun trigger and the studies' sharing use):
+
+=================  =====================================================
+``settings_sha256`` the artefact's stage key: equal keys, equal bytes; a file
+                   whose key matches the config's is current even when
+                   ``config_sha256`` differs (a setting of a later stage changed)
+=================  =====================================================
+
+Arrays are float64 unless the contract says
 otherwise; strings are UTF-8. A write goes to a temporary file beside the
 target, is flushed to disk and then renamed over the target, so a stage that
 fails or is killed never leaves a partial artefact at the output path.
@@ -146,13 +156,15 @@ def write_artifact(
     section: Mapping[str, Any],
     inputs: Iterable[str | Path] = (),
     attrs: Mapping[str, Any] | None = None,
+    settings_sha256: str | None = None,
 ) -> Path:
     """Write an artefact atomically and return its path.
 
     ``datasets`` maps names (``"history/reconstruction_error"`` makes a group) to
     arrays; ``section`` is the config section the stage ran with; ``inputs`` are
     the files it read, recorded with their SHA-256; ``attrs`` are extra root
-    attributes (dicts and lists are stored as JSON text).
+    attributes (dicts and lists are stored as JSON text); ``settings_sha256`` the
+    artefact's stage key, if known.
     """
     path = Path(path)
     root_attrs: dict[str, Any] = {
@@ -163,6 +175,8 @@ def write_artifact(
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "inputs": json.dumps({str(p): sha256_file(p) for p in inputs}, sort_keys=True),
     }
+    if settings_sha256 is not None:
+        root_attrs["settings_sha256"] = settings_sha256
     # a study's cell: which study, variant and overrides (JSON) made it (tdbn.experiments.studies)
     cell = section.get("cell") or {}
     attrs = {**{key: cell[key] for key in ("study", "variant", "overrides") if key in cell}, **(attrs or {})}

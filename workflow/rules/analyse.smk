@@ -15,7 +15,8 @@ rule analyse:
             subcategory="{experiment}",
         ),
     params:
-        section=section_json,
+        settings=settings_of("metrics"),
+        section=stage_section_json,
     # the slow leaves (analyse, animate, figure: 1-3 s) before the fast exports, so none is left for the end
     priority: 2
     log:

@@ -20,6 +20,7 @@ from tdbn.experiments.studies import (
     artefact_path,
     check_unique_variants,
     model_of,
+    stage_keys,
 )
 
 EXPERIMENTS = list(config["experiments"])
@@ -92,8 +93,25 @@ for _section in SECTIONS.values():
 
 
 def section_json(wildcards):
-    """The experiment's settings, as one JSON argument of the stage command."""
+    """The experiment's settings, as one JSON argument of the stage command (any change reruns the job)."""
     return canonical_json(SECTIONS[wildcards.experiment])
+
+
+# The SHA-256 of the settings that make each artefact of each cell (`stage_keys`).
+STAGE_KEYS = {cell: stage_keys(section) for cell, section in SECTIONS.items()}
+
+
+def settings_of(name):
+    """Params: the SHA-256 of the settings that make artefact ``name`` (``{scenario}`` filled
+    in), the stage's rerun trigger: editing a scenario regenerates that scenario, not the models."""
+    return lambda wildcards: STAGE_KEYS[wildcards.experiment][name.format(**wildcards)]
+
+
+def stage_section_json(wildcards, input):
+    """The whole section for a stage whose settings `settings_of` tracks. A function of
+    ``input``: Snakemake's params trigger skips such params, so only the settings that make
+    the artefact (the `settings` param beside it) decide a rerun, not the rest of the section."""
+    return section_json(wildcards)
 
 
 def cmu_file(relative):

@@ -32,7 +32,8 @@ rule preprocess:
         ),
         skeleton="results/{experiment}/skeleton.asf",
     params:
-        section=section_json,
+        settings=settings_of("data.h5"),
+        section=stage_section_json,
         root=CMU_ROOT,
     priority: 10
     log:

@@ -9,7 +9,8 @@ rule generate:
     output:
         "results/{experiment}/generated/{scenario}.h5",
     params:
-        section=section_json,
+        settings=settings_of("generated/{scenario}.h5"),
+        section=stage_section_json,
         tdbn=lambda wildcards, input: input_flags(input, ["rbm", "hidden"]),
     # below the training (10), above the jobs that read it: the scenarios unblock everything else
     priority: 5

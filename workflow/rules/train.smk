@@ -12,7 +12,8 @@ rule train_rbm:
             category="Artefacts",
         ),
     params:
-        section=section_json,
+        settings=settings_of("rbm.h5"),
+        section=stage_section_json,
     # the models feed most of the DAG: train them before the light jobs queue up behind them
     priority: 10
     log:
@@ -33,7 +34,8 @@ rule encode:
     output:
         "results/{experiment}/hidden.h5",
     params:
-        section=section_json,
+        settings=settings_of("hidden.h5"),
+        section=stage_section_json,
     priority: 10
     log:
         "results/logs/{experiment}/encode.log",
@@ -57,7 +59,8 @@ rule train_crbm:
             category="Artefacts",
         ),
     params:
-        section=section_json,
+        settings=settings_of("crbm.h5"),
+        section=stage_section_json,
         hidden=lambda wildcards, input: input_flags(input, ["hidden"]),
     priority: 10
     log:

@@ -28,6 +28,7 @@ from tdbn.files import atomic_directory, atomic_output
 from tdbn.models.generator import Generator
 from tdbn.models.trained import load_model, load_rbm
 from tdbn.experiments.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed
+from tdbn.experiments.studies import stage_keys
 
 
 # The ASF copy the preprocess stage writes beside data.h5 (the Snakefile names the same file).
@@ -68,6 +69,7 @@ def preprocess(section: dict[str, Any], root: str | Path, output: str | Path,
     log(f"{section['experiment']}: skeleton {asf} copied to {skeleton}; {pose.describe()}")
     return artifacts.write_artifact(
         output, "data", data.datasets(), section=section, inputs=data.inputs,
+        settings_sha256=stage_keys(section)["data.h5"],
         attrs={"fps": data.fps, "source_fps": data.source_fps,
                "skeleton": os.path.relpath(skeleton, output.parent),
                "skeleton_sha256": artifacts.sha256_file(skeleton),
@@ -142,7 +144,7 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
             "weights": model.weights_, "mask": model.mask_, "visible_bias": model.visible_bias_,
             "hidden_bias": model.hidden_bias_, "history/reconstruction_error": model.reconstruction_error_,
         },
-        section=section, inputs=[data_path],
+        section=section, inputs=[data_path], settings_sha256=stage_keys(section)["rbm.h5"],
     )
 
 
@@ -152,7 +154,7 @@ def encode(section: dict[str, Any], data_path: str | Path, rbm_path: str | Path,
     hidden = load_rbm(rbm_path).transform(data["normalized"])
     log(f"{section['experiment']}: encoded {hidden.shape[0]} frames into {hidden.shape[1]} hidden units")
     return artifacts.write_artifact(output, "hidden", {"hidden": hidden}, section=section,
-                                    inputs=[data_path, rbm_path])
+                                    inputs=[data_path, rbm_path], settings_sha256=stage_keys(section)["hidden.h5"])
 
 
 def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str | Path | None,
@@ -204,7 +206,7 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
             "history/reconstruction_error": model.reconstruction_error_, **extra,
         },
         section=section, inputs=[data_path] + ([] if visible else [hidden_path]),
-        attrs={"model": "visible_crbm"} if visible else None,
+        attrs={"model": "visible_crbm"} if visible else None, settings_sha256=stage_keys(section)["crbm.h5"],
     )
 
 
@@ -286,6 +288,7 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
         section=section, inputs=[p for p in (data_path, rbm_path, hidden_path, crbm_path) if p is not None],
         attrs={"scenario": {"name": scenario, **compiled.spec}, "seed": section["seed"], "mode": compiled.mode,
                **attrs},
+        settings_sha256=stage_keys(section)[f"generated/{scenario}.h5"],
     )
 
 

@@ -192,6 +192,7 @@ class PlayerModel:
              mode: str | None = None, seed: int | None = None) -> PlayerModel:
         """Read ``<results>/<experiment>/`` (artefacts and the skeleton copied there) and the config."""
         from tdbn.experiments.config import config_sha256
+        from tdbn.experiments.studies import stage_keys
         from tdbn.models.trained import load_experiment
 
         _, section = load_section(experiment, config_files)
@@ -200,7 +201,10 @@ class PlayerModel:
         paths = trained.paths
         data, hidden, rbm, crbm, skeleton = trained.data, trained.hidden, trained.rbm, trained.crbm, trained.skeleton
         warnings = []
-        if data.attrs.get("config_sha256") != config_sha256(section):
+        # current if the settings that make data.h5 match (a later stage's setting may differ)
+        made_here = (data.attrs["settings_sha256"] == stage_keys(section)["data.h5"] if "settings_sha256" in data.attrs
+                     else data.attrs.get("config_sha256") == config_sha256(section))
+        if not made_here:
             warnings.append(f"{paths['data']} was made with other settings than experiment {experiment} of "
                             f"the config given (config_sha256 differs); its control layout is taken from the config")
         clip_names = [str(c) for c in data["clip_names"]]

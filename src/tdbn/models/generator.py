@@ -160,6 +160,8 @@ class Generator:
         self._u_v = np.empty((R, H))
         self._u_h = np.empty((R, self.n_top))
         self._n_visible = self.n_hidden if rbm is None else rbm.weights_.shape[0]
+        self._frame_angles_shape = (R, self._n_visible)
+        self._rbm_decode = None if rbm is None else rbm._decode  # bound once: a step's decode is ~2 us
         if normalizer is None:
             self._mean = self._std = None
         else:
@@ -220,18 +222,19 @@ class Generator:
             Decoded joint angles (degrees if a normalizer was given, else normalised).
         """
         v = self._advance(control, clamp)
-        return v.copy(), self._decode(v)
+        return v.copy(), self._decode(v, np.empty(self._frame_angles_shape))
 
-    def _decode(self, hidden):
-        """Joint angles of hidden states (..., H): the RBM's Gaussian mean, de-normalised."""
-        if self.rbm is None:
-            angles = np.array(hidden, dtype=np.float64)
+    def _decode(self, hidden, out):
+        """Joint angles of hidden states (..., H) into ``out`` (..., n_visible): the RBM's
+        Gaussian mean, de-normalised."""
+        if self._rbm_decode is None:
+            out[...] = hidden
         else:
-            angles = self.rbm._decode(hidden, np.empty(hidden.shape[:-1] + (self._n_visible,)))
+            self._rbm_decode(hidden, out)
         if self._std is not None:
-            angles *= self._std
-            angles += self._mean
-        return angles
+            out *= self._std
+            out += self._mean
+        return out
 
     def _advance(self, control, clamp):
         """One frame of the CRBM: the new hidden state, now the past's most recent (a view of a buffer)."""
@@ -322,5 +325,5 @@ class Generator:
                 clamp = None if clamp_schedule is None else clamp_schedule(t)
                 hidden[:, t] = self._advance(control, clamp)
             # decoding is per frame and independent: one product for the whole run
-            angles = self._decode(hidden)
+            angles = self._decode(hidden, np.empty((R, n_frames, self._n_visible)))
         return hidden, angles

@@ -52,6 +52,31 @@ def test_ramp_moves_linearly_between_steady_stretches(config):
     assert np.all(np.diff(level[80:280]) < 0)
 
 
+def test_control_onset_reaches_a_changed_control_linearly_and_is_cut_short(config):
+    """generate.control_onset_seconds: each changed hold is approached over the onset from
+    wherever the control was; a shorter segment leaves it part way; the request's label holds."""
+    import copy
+
+    section = copy.deepcopy(experiment_section(config, "three_motions"))
+    section["generate"]["control_onset_seconds"] = 1.0  # 40 frames
+    fps, walk, bend, run = 40, np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, 1.0])
+    spec = {"schedule": [{"hold": "walk", "seconds": 1}, {"hold": "bend", "seconds": 0.25},
+                         {"hold": "run", "seconds": 2}]}
+    control = compile_scenario("interrupted", spec, section).control[0]
+    np.testing.assert_array_equal(control[:fps], np.tile(walk, (fps, 1)))  # unchanged: exactly held
+    w = (np.arange(1, 11) / 40)[:, None]
+    np.testing.assert_allclose(control[fps : fps + 10], (1 - w) * walk + w * bend)  # cut at 10/40
+    reached = control[fps + 9]
+    w = (np.arange(1, 81) / 40).clip(max=1)[:, None]
+    np.testing.assert_allclose(control[fps + 10 :], (1 - w) * reached + w * run)
+    np.testing.assert_array_equal(control[-40:], np.tile(run, (40, 1)))
+    motion = compile_scenario("interrupted", spec, section).motion[0]
+    assert list(motion[[fps - 1, fps, fps + 10]]) == ["walk", "bend", "run"]
+    # no onset (absent or 0): a step, as the thesis switches
+    section["generate"]["control_onset_seconds"] = 0
+    np.testing.assert_array_equal(compile_scenario("interrupted", spec, section).control[0, fps], bend)
+
+
 def test_sweep_runs_every_level_from_every_start(config):
     section = experiment_section(config, "walk_run")
     scenario = compile_scenario("bifurcation_sweep", section["scenarios"]["bifurcation_sweep"], section)

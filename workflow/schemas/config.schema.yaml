@@ -39,6 +39,7 @@ $defs:
     properties:
       mode: {enum: [mean_field, stochastic]}
       gibbs_iterations: {type: integer, minimum: 1}
+      control_onset_seconds: {type: number, minimum: 0, description: "a changed control is reached linearly over this long (scenarios and player; 0 or absent: a step)"}
   clip:
     type: object
     additionalProperties: false

@@ -9,7 +9,11 @@ A scenario names how many runs advance together (``runs``), for how long
     ``{ramp: motion, seconds}`` moves the control linearly from where the previous
     segment left it to that motion's, ``{level: g, seconds}`` holds an explicit gait
     parameter. Without a schedule the start clip's own control is held (none at all
-    for an experiment without control).
+    for an experiment without control). With ``generate.control_onset_seconds`` (``d``,
+    default 0: a step) a hold or level that changes the control approaches it linearly
+    over ``d``, from wherever the control was when the segment began: a segment shorter
+    than ``d`` leaves the control part way (an interrupted request), and the next
+    segment starts from there. The segment's ``motion`` is the one asked for throughout.
 ``sweep``
     the gait parameter held at each of ``levels`` (a linear grid), once from each
     clip in ``starts``: runs = levels x starts, in that order.
@@ -92,9 +96,10 @@ def phase_delays(runs: int, period_frames: float) -> np.ndarray:
 
 
 def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, fps: float, start: str,
-              delay: int = 0, spare: int = 0):
+              delay: int = 0, spare: int = 0, onset: int = 0):
     """(T, K) control, (T,) level and (T,) motion of a schedule of segments; the first
-    segment ``delay`` frames longer and the last ``spare - delay`` longer (phase_steps)."""
+    segment ``delay`` frames longer and the last ``spare - delay`` longer (phase_steps);
+    a hold or level that changes the control reaches it over ``onset`` frames."""
     vectors, levels, motions = [], [], []
     current = control_vector(control, units, None if control["scheme"] == "none" else start)
     current_level = _level(control, start) if control["scheme"] != "none" else float("nan")
@@ -116,16 +121,21 @@ def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, f
                 target, target_level = control_vector(control, units, name), _level(control, name)
         except ValueError as exc:
             raise ScenarioError(f"schedule segment {number}: {exc}") from exc
+        # a ramp's first frame is one step away from the previous value
         if kind == "ramp":
-            # the first frame of the ramp is one step away from the previous value
             weight = (np.arange(1, frames + 1) / frames)[:, None]
-            vectors.append((1 - weight) * current + weight * target)
-            levels.append((1 - weight[:, 0]) * current_level + weight[:, 0] * target_level)
+        elif onset and not np.array_equal(target, current):  # the control's onset, perhaps cut short
+            weight = np.minimum(np.arange(1, frames + 1) / onset, 1.0)[:, None]
         else:
+            weight = None
+        if weight is None:
             vectors.append(np.tile(target, (frames, 1)))
             levels.append(np.full(frames, float(target_level)))
+        else:
+            vectors.append((1 - weight) * current + weight * target)
+            levels.append((1 - weight[:, 0]) * current_level + weight[:, 0] * target_level)
         motions.append(np.full(frames, name, dtype=object))
-        current, current_level = target, target_level
+        current, current_level = (vectors[-1][-1], levels[-1][-1]) if frames else (target, target_level)
     return np.concatenate(vectors), np.concatenate(levels), np.concatenate(motions).astype(str)
 
 
@@ -138,6 +148,7 @@ def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, A
     clip_names = [clip["name"] for clip in section["clips"]]
     start = spec.get("start", clip_names[0])
     mode = spec.get("mode", section["generate"]["mode"])
+    onset = int(round(section["generate"].get("control_onset_seconds", 0) * fps))
     for clip in [start, *spec.get("sweep", {}).get("starts", [])]:
         if clip not in clip_names:
             raise ScenarioError(f"scenario {name}: start clip {clip!r} is not one of {clip_names}")
@@ -163,11 +174,11 @@ def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, A
             if period_frames is None or not np.isfinite(period_frames):
                 raise ScenarioError(f"scenario {name}: phase_steps needs the period of its cycle clip")
             delays = phase_delays(runs, period_frames)
-            compiled = [_schedule(spec, control, units, fps, start, int(d), int(delays[-1])) for d in delays]
+            compiled = [_schedule(spec, control, units, fps, start, int(d), int(delays[-1]), onset) for d in delays]
             runs_control, level, motion = (np.stack(parts) for parts in zip(*compiled))
             n_frames = runs_control.shape[1]
         elif "schedule" in spec:
-            schedule, level1, motion1 = _schedule(spec, control, units, fps, start)
+            schedule, level1, motion1 = _schedule(spec, control, units, fps, start, onset=onset)
             n_frames = len(schedule)
             if "seconds" in spec and int(round(spec["seconds"] * fps)) != n_frames:
                 raise ScenarioError(f"scenario {name}: seconds disagrees with the schedule's total")

@@ -272,6 +272,34 @@ def test_session_applies_a_control_from_the_next_frame(tiny_model):
     assert changed["label"] in tiny_model.clip_names
 
 
+def test_session_reaches_a_new_control_over_the_onset(tiny_model):
+    """With generate.control_onset_seconds the control moves linearly to the one asked for, as
+    the scenarios' does; a request during the onset starts from where the control had come."""
+    import dataclasses
+
+    model = dataclasses.replace(tiny_model, onset_frames=4)
+    session = Session(model, model.default_control())
+    walk, bend, run = (model.control_vector({"motion": m}) for m in ("walk", "bend", "run"))
+    assert session.next_frame()["control_reached"] == 1.0
+    np.testing.assert_array_equal(session.applied, walk)
+    session.submit({"motion": "bend"}, time.perf_counter())
+    reached = [session.next_frame()["control_reached"] for _ in range(2)]
+    assert reached == [0.25, 0.5]
+    np.testing.assert_allclose(session.applied, 0.5 * walk + 0.5 * bend)
+    middle = session.applied
+    session.submit({"motion": "run"}, time.perf_counter())
+    frames = [session.next_frame() for _ in range(5)]
+    assert [f["control_reached"] for f in frames] == [0.25, 0.5, 0.75, 1.0, 1.0]
+    assert all(f["control"] == {"motion": "run"} for f in frames)
+    np.testing.assert_array_equal(session.applied, run)
+    # the thesis's step (the default): the next frame has the control asked for
+    session = Session(tiny_model, tiny_model.default_control())
+    session.submit({"motion": "bend"}, time.perf_counter())
+    assert session.next_frame()["control_reached"] == 1.0
+    np.testing.assert_array_equal(session.applied, bend)
+    assert not np.array_equal(middle, bend)
+
+
 def test_control_post_changes_the_control_of_the_next_frame(server):
     stream = Stream(server)
     try:

@@ -95,6 +95,18 @@ def phase_delays(runs: int, period_frames: float) -> np.ndarray:
     return np.round(period_frames * np.arange(runs) / runs).astype(int)
 
 
+def onset_frames(section: Mapping[str, Any]) -> int:
+    """Frames over which a changed control is reached (``generate.control_onset_seconds``; 0: a step)."""
+    return int(round(section["generate"].get("control_onset_seconds", 0) * section["fps"]))
+
+
+def onset_weight(frames_since_change, onset: int):
+    """How far a changed control has come, ``min(k / onset, 1)``, ``k`` frames after the change
+    (1 on the change's first frame ... ``onset``); the one reading of the onset that the
+    scenarios and the player share."""
+    return np.minimum(np.asarray(frames_since_change) / onset, 1.0)
+
+
 def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, fps: float, start: str,
               delay: int = 0, spare: int = 0, onset: int = 0):
     """(T, K) control, (T,) level and (T,) motion of a schedule of segments; the first
@@ -125,7 +137,7 @@ def _schedule(spec: Mapping[str, Any], control: Mapping[str, Any], units: int, f
         if kind == "ramp":
             weight = (np.arange(1, frames + 1) / frames)[:, None]
         elif onset and not np.array_equal(target, current):  # the control's onset, perhaps cut short
-            weight = np.minimum(np.arange(1, frames + 1) / onset, 1.0)[:, None]
+            weight = onset_weight(np.arange(1, frames + 1), onset)[:, None]
         else:
             weight = None
         if weight is None:
@@ -148,7 +160,7 @@ def compile_scenario(name: str, spec: Mapping[str, Any], section: Mapping[str, A
     clip_names = [clip["name"] for clip in section["clips"]]
     start = spec.get("start", clip_names[0])
     mode = spec.get("mode", section["generate"]["mode"])
-    onset = int(round(section["generate"].get("control_onset_seconds", 0) * fps))
+    onset = onset_frames(section)
     for clip in [start, *spec.get("sweep", {}).get("starts", [])]:
         if clip not in clip_names:
             raise ScenarioError(f"scenario {name}: start clip {clip!r} is not one of {clip_names}")

@@ -27,6 +27,9 @@ requests whose ``Host`` is a loopback name, so other sites cannot reach it)
          "control": {"motion": "run"} or {"level": 0.35, "motion": null} or null,
          "control_id": the client id of the control in effect (0: the start),
          "changed": true on the first frame generated with a new control,
+         "control_reached": how far the generator's control has come to the one
+                            asked for (1; less while the experiment's
+                            generate.control_onset_seconds runs, as in its scenarios),
          "control_latency_ms": POST arrival -> that first frame generated (the last
                                control change; null before the first),
          "label": nearest training clip of the frame (normalised angle space),
@@ -180,6 +183,7 @@ class PlayerModel:
     mode: str
     gibbs_iterations: int
     seed: int = 0
+    onset_frames: int = 0  # a changed control is reached over this many frames (0: a step)
     joint_names: list[str] = field(default_factory=list)
     segments: list[list[int]] = field(default_factory=list)
     head: list[int] | None = None
@@ -192,6 +196,7 @@ class PlayerModel:
              mode: str | None = None, seed: int | None = None) -> PlayerModel:
         """Read ``<results>/<experiment>/`` (artefacts and the skeleton copied there) and the config."""
         from tdbn.experiments.config import config_sha256
+        from tdbn.experiments.scenarios import onset_frames
         from tdbn.experiments.studies import stage_keys
         from tdbn.models.trained import load_experiment
 
@@ -226,6 +231,7 @@ class PlayerModel:
             mode=mode or section["generate"]["mode"],
             gibbs_iterations=int(section["generate"]["gibbs_iterations"]),
             seed=int(section["seed"] if seed is None else seed), warnings=warnings,
+            onset_frames=onset_frames({**section, "fps": fps}),
         )
         model._prepare_drawing(data["angles"])
         return model
@@ -376,7 +382,9 @@ class Session:
         self.id = secrets.token_urlsafe(9)
         self.generator = model.new_generator(control, random_state)
         self.control = control
-        self.vector = model.control_vector(control)
+        self.vector = model.control_vector(control)  # the control asked for
+        self.applied = self.vector  # the control the last frame was generated with
+        self._onset: tuple[np.ndarray, int] | None = None  # (control at the change, frames since) while it runs
         self.control_id = 0
         self.latency_ms: float | None = None
         self.frame = 0
@@ -398,13 +406,24 @@ class Session:
 
     def next_frame(self) -> dict:
         """Generate, decode, draw and label one frame with the control in effect."""
+        from tdbn.experiments.scenarios import onset_weight
+
         started = time.perf_counter()
         with self._lock:
             pending, self._pending = self._pending, None
         arrival = None
         if pending is not None:
             self.control, self.vector, arrival, self.control_id = pending
-        _, angles = self.generator.step(self.vector)
+            if self.model.onset_frames and self.vector is not None and self.applied is not None:
+                self._onset = (self.applied, 0)  # reach the new control over the onset, as the scenarios do
+        reached = 1.0
+        self.applied = self.vector
+        if self._onset is not None:
+            start, frames = self._onset[0], self._onset[1] + 1
+            reached = float(onset_weight(frames, self.model.onset_frames))
+            self.applied = (1 - reached) * start + reached * self.vector
+            self._onset = (start, frames) if reached < 1 else None
+        _, angles = self.generator.step(self.applied)
         joints, label = self.model.draw(angles)
         done = time.perf_counter()
         if arrival is not None:
@@ -412,6 +431,7 @@ class Session:
         message = {
             "session": self.id, "frame": self.frame, "t": round(self.frame / self.model.fps, 4),
             "control": self.control, "control_id": self.control_id, "changed": arrival is not None,
+            "control_reached": round(reached, 4),
             "control_latency_ms": None if self.latency_ms is None else round(self.latency_ms, 3),
             "label": label, "joints": joints, "compute_ms": round((done - started) * 1000.0, 3),
         }

@@ -14,7 +14,9 @@ rule animate:
             subcategory="{experiment}",
         ),
     params:
-        section=section_json,
+        # the section's clips and fps (the root pose): data.h5's settings; the motion is the input
+        settings=settings_of("data.h5"),
+        section=stage_section_json,
         root=CMU_ROOT,
     priority: 2
     log:
@@ -38,7 +40,9 @@ rule export_motion:
         asf="results/{experiment}/export/{scenario}.asf",
         bvh="results/{experiment}/export/{scenario}.bvh",
     params:
-        section=section_json,
+        # the section's clips and fps (the root pose): data.h5's settings; the motion is the input
+        settings=settings_of("data.h5"),
+        section=stage_section_json,
         root=CMU_ROOT,
     log:
         "results/logs/{experiment}/export_{scenario}.log",

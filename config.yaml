@@ -236,6 +236,17 @@ experiments:
       learning_rate: 0.01
       epochs: 600
       cd_k: 5
+    # The control's onset (issue 10): a changed control is reached linearly over 1 s, from
+    # wherever it was, in every scenario and in the player (the thesis switches in one
+    # step). After a step the walk state falls, depending on the walk's phase, into the bend
+    # clip's first frames or into its upright end (the end of the rise, a fixed point of the
+    # bend control); under the onset the walk goes on until part of the bend control and
+    # enters the bend at its start. Seeds meeting every three_motions claim: 2 of seeds 0-4
+    # with the step, 4 with the onset (study onset, seeds 0-9; the step stays runnable as its
+    # variant `step` and as study thesis's thesis_bend). No CRBM setting tried with the step
+    # or with the onset did better (issue 10 notes).
+    generate:
+      control_onset_seconds: 1.0
     scenarios:
       bend_complete:
         start: walk
@@ -303,38 +314,17 @@ studies:
       clean_history: {experiments: [walk_run], crbm.history_noise: 0.0}
       units1_clean_300epochs: {experiments: [walk_run], crbm.hidden: 1, crbm.epochs: 300, crbm.history_noise: 0.0}
     seeds: [0, 1, 2, 3, 4]
-  # The bend's onset (`snakemake study_onset`): the shipped scenarios switch the control
-  # from walk to bend in one step, as the thesis and the player do; these variants ramp it
-  # over 0.5 to 2 s, each bend as long as the shipped one (ramp, then hold), an
-  # interrupted bend ramping over all of its 0.25 s or 0.1 s. Generation only: every
-  # variant runs the shipped cells' models. Seeds 5-9 too: which seeds fail is the model's.
+  # The bend's onset (`snakemake study_onset`): three_motions reaches a changed control over
+  # 1 s (generate.control_onset_seconds); `step` is the thesis's abrupt switch, the others
+  # a shorter or longer onset. Generation only: every variant runs the shipped cells'
+  # models. Seeds 5-9 too: which seeds fail is the model's.
   onset:
     experiments: [three_motions]
     variants:
-      ramp_0s5:
-        scenarios.bend_complete.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.5}, {hold: bend, seconds: 2}, {hold: run, seconds: 4}]
-        scenarios.bend_interrupted_mid.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.25}, {hold: run, seconds: 4}]
-        scenarios.bend_interrupted_early.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.1}, {hold: run, seconds: 4}]
-        scenarios.bend_from_every_phase.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.5}, {hold: bend, seconds: 2}, {hold: run, seconds: 3}]
-        scenarios.bend_hold.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.5}, {hold: bend, seconds: 5.5}]
-      ramp_1s:
-        scenarios.bend_complete.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.0}, {hold: bend, seconds: 1.5}, {hold: run, seconds: 4}]
-        scenarios.bend_interrupted_mid.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.25}, {hold: run, seconds: 4}]
-        scenarios.bend_interrupted_early.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.1}, {hold: run, seconds: 4}]
-        scenarios.bend_from_every_phase.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.0}, {hold: bend, seconds: 1.5}, {hold: run, seconds: 3}]
-        scenarios.bend_hold.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.0}, {hold: bend, seconds: 5}]
-      ramp_1s5:
-        scenarios.bend_complete.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.5}, {hold: bend, seconds: 1}, {hold: run, seconds: 4}]
-        scenarios.bend_interrupted_mid.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.25}, {hold: run, seconds: 4}]
-        scenarios.bend_interrupted_early.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.1}, {hold: run, seconds: 4}]
-        scenarios.bend_from_every_phase.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.5}, {hold: bend, seconds: 1}, {hold: run, seconds: 3}]
-        scenarios.bend_hold.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 1.5}, {hold: bend, seconds: 4.5}]
-      ramp_2s:
-        scenarios.bend_complete.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 2.0}, {hold: bend, seconds: 0.5}, {hold: run, seconds: 4}]
-        scenarios.bend_interrupted_mid.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.25}, {hold: run, seconds: 4}]
-        scenarios.bend_interrupted_early.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 0.1}, {hold: run, seconds: 4}]
-        scenarios.bend_from_every_phase.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 2.0}, {hold: bend, seconds: 0.5}, {hold: run, seconds: 3}]
-        scenarios.bend_hold.schedule: [{hold: walk, seconds: 3}, {ramp: bend, seconds: 2.0}, {hold: bend, seconds: 4}]
+      step: {generate.control_onset_seconds: 0.0}
+      onset_0s5: {generate.control_onset_seconds: 0.5}
+      onset_1s5: {generate.control_onset_seconds: 1.5}
+      onset_2s: {generate.control_onset_seconds: 2.0}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   # The thesis's own settings beside the shipped ones (`snakemake study_thesis`): where the
   # shipped config departs from them (above, per experiment) the claims show the difference.
@@ -345,7 +335,7 @@ studies:
       thesis_gait: {experiments: [walk_run], crbm.hidden: 20, crbm.learning_rate: 0.001, crbm.epochs: 100,
                     crbm.history_noise: 0.0}
       thesis_bend: {experiments: [three_motions], crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
-                    crbm.epochs: 100, crbm.cd_k: 1}
+                    crbm.epochs: 100, crbm.cd_k: 1, generate.control_onset_seconds: 0.0}
     seeds: [0, 1, 2, 3, 4]
 
 # Filling in missing joints (Taylor, Hinton and Roweis 2006), per trained experiment:

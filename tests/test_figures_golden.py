@@ -198,7 +198,7 @@ DATA_CHANGES = {
     "fig5_7": ("walk_to_run", 0, 60, "pc1", 0.2),
     "fig5_8": ("bifurcation_sweep", 4, "top", "pc1", 0.2),
     "fig5_9": ("bend_complete", 0, 180, "ltibia.rx", 10.0),
-    "fig5_10": ("bend_complete", 0, 200, "pc1", 0.2),
+    "fig5_10": ("bend_complete", 0, 160, "pc1", 0.2),
 }
 
 

@@ -277,6 +277,7 @@ def test_session_reaches_a_new_control_over_the_onset(tiny_model):
     the scenarios' does; a request during the onset starts from where the control had come."""
     import dataclasses
 
+    assert tiny_model.onset_frames == 40  # three_motions' 1 s at 40 fps, from the config
     model = dataclasses.replace(tiny_model, onset_frames=4)
     session = Session(model, model.default_control())
     walk, bend, run = (model.control_vector({"motion": m}) for m in ("walk", "bend", "run"))
@@ -292,8 +293,9 @@ def test_session_reaches_a_new_control_over_the_onset(tiny_model):
     assert [f["control_reached"] for f in frames] == [0.25, 0.5, 0.75, 1.0, 1.0]
     assert all(f["control"] == {"motion": "run"} for f in frames)
     np.testing.assert_array_equal(session.applied, run)
-    # the thesis's step (the default): the next frame has the control asked for
-    session = Session(tiny_model, tiny_model.default_control())
+    # the thesis's step (no onset): the next frame has the control asked for
+    model = dataclasses.replace(tiny_model, onset_frames=0)
+    session = Session(model, model.default_control())
     session.submit({"motion": "bend"}, time.perf_counter())
     assert session.next_frame()["control_reached"] == 1.0
     np.testing.assert_array_equal(session.applied, bend)

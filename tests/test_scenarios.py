@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from tdbn.experiments.config import control_unit_variants, experiment_section, load_config
-from tdbn.experiments.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed, segment_starts
+from tdbn.experiments.scenarios import (
+    ScenarioError, compile_scenario, initial_past, onset_frames, scenario_seed, segment_starts,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -87,6 +89,7 @@ def test_sweep_runs_every_level_from_every_start(config):
 
 def test_one_hot_schedule_of_the_bend(config):
     section = experiment_section(config, "three_motions")
+    section["generate"]["control_onset_seconds"] = 0.0  # the thesis's step (the onset: the test above)
     spec = {"start": "walk", "schedule": [{"hold": "walk", "seconds": 3}, {"hold": "bend", "seconds": 0.9},
                                           {"hold": "run", "seconds": 4}]}
     scenario = compile_scenario("bend_interrupted_mid", spec, section)
@@ -148,10 +151,15 @@ def test_bend_from_every_phase_steps_the_switch_through_one_cycle(config):
     assert switches[0] == 120 and switches[-1] - switches[0] < period
     np.testing.assert_array_equal(runs - switches, 100)  # bend held 2.5 s in every run
     assert np.all(scenario.n_frames - runs >= 120)  # then at least 3 s of running
-    # each run's own control: one-hot bend between its switches
+    # each run's own control: the bend unit reached over the 1 s onset after its switch, held to its run
     bend_unit = section["control"]["motions"].index("bend")
+    onset = onset_frames(section)
+    assert onset == 40
     for number in (0, 47):
-        np.testing.assert_array_equal(scenario.control[number, :, bend_unit] == 1,
-                                      scenario.motion[number] == "bend")
+        bend, switch, run = scenario.control[number, :, bend_unit], switches[number], runs[number]
+        np.testing.assert_array_equal(bend[:switch], 0)
+        np.testing.assert_allclose(bend[switch : switch + onset], np.arange(1, onset + 1) / onset)
+        np.testing.assert_array_equal(bend[switch + onset - 1 : run], 1)
+        assert bend[run] < 1
     with pytest.raises(ScenarioError, match="phase_steps needs the period"):
         compile_scenario("bend_from_every_phase", spec, section)

@@ -97,10 +97,10 @@ def test_no_work_done_twice(config):
     assert owners["studies/ablations/units5/seed0/walk_run"]["crbm.h5"] == "walk_run_units5"
     assert owners["walk_run_units5"]["data.h5"] == "walk_run_units5"
     assert owners["walk_run_units5"]["rbm.h5"] == owners["walk_run_units5"]["hidden.h5"] == "walk_run"
-    # the onset study changes scenarios only: every variant generates from the shipped models
+    # the onset study changes generation only: every variant generates from the shipped models
     for seed, owner in ((0, "three_motions"), (3, "studies/robustness/shipped/seed3/three_motions"),
                         (7, "studies/onset/shipped/seed7/three_motions")):
-        for variant in ("ramp_0s5", "ramp_1s", "ramp_1s5", "ramp_2s"):
+        for variant in ("step", "onset_0s5", "onset_1s5", "onset_2s"):
             cell = owners[f"studies/onset/{variant}/seed{seed}/three_motions"]
             assert cell["rbm.h5"] == cell["crbm.h5"] == owner
             assert cell["generated/bend_complete.h5"] == f"studies/onset/{variant}/seed{seed}/three_motions"

@@ -48,9 +48,13 @@ UNIT_VARIANTS = {name: control_unit_variants(SECTIONS[name]) for name in EXPERIM
 SWEPT = [name for name in EXPERIMENTS if UNIT_VARIANTS[name]]
 STUDIES = list(config.get("studies") or {})
 
+# The SHA-256 of the settings that make each artefact of each cell (`stage_keys`): the
+# stages' rerun triggers (`settings_of`) and the sharing of artefacts between cells.
+STAGE_KEYS = {cell: stage_keys(section) for cell, section in SECTIONS.items()}
+
 # No work done twice: each artefact is built once, under the first cell (in the order of
 # SECTIONS: experiments, sweep variants, study cells) whose settings make it.
-OWNERS = artefact_owners(SECTIONS)
+OWNERS = artefact_owners(SECTIONS, STAGE_KEYS)
 
 
 wildcard_constraints:
@@ -95,10 +99,6 @@ for _section in SECTIONS.values():
 def section_json(wildcards):
     """The experiment's settings, as one JSON argument of the stage command (any change reruns the job)."""
     return canonical_json(SECTIONS[wildcards.experiment])
-
-
-# The SHA-256 of the settings that make each artefact of each cell (`stage_keys`).
-STAGE_KEYS = {cell: stage_keys(section) for cell, section in SECTIONS.items()}
 
 
 def settings_of(name):

@@ -217,13 +217,15 @@ def stage_keys(section: dict[str, Any]) -> dict[str, str]:
     return keys
 
 
-def artefact_owners(sections: dict[str, dict[str, Any]]) -> dict[str, dict[str, str]]:
-    """cell -> artefact -> the cell whose ``results/<cell>/<artefact>`` is built (first with that key)."""
+def artefact_owners(sections: dict[str, dict[str, Any]],
+                    keys: dict[str, dict[str, str]] | None = None) -> dict[str, dict[str, str]]:
+    """cell -> artefact -> the cell whose ``results/<cell>/<artefact>`` is built (first with that key);
+    ``keys`` the cells' :func:`stage_keys` if already computed."""
     first: dict[str, str] = {}
     owners: dict[str, dict[str, str]] = {}
     for cell, section in sections.items():
         owners[cell] = {}
-        for artefact, key in stage_keys(section).items():
+        for artefact, key in (stage_keys(section) if keys is None else keys[cell]).items():
             owners[cell][artefact] = first.setdefault(f"{artefact}:{key}", cell)
     return owners
 

@@ -247,18 +247,35 @@ def test_stage_killed_while_writing_leaves_nothing_and_is_remade(cmu_root, tmp_p
                     return True
         return False
 
+    def caught_in_the_act(stop: signal.Signals) -> subprocess.Popen:
+        """Run the stage, freeze it once its temporary file has bytes, and stop it there.
+
+        SIGSTOP first, so that what is on disk cannot move while it is looked at: if the rename
+        to the output already happened (a fast machine, a slow poll), the run is thrown away and
+        tried again rather than counted, since it proves nothing about a kill mid-write.
+        """
+        for _attempt in range(5):
+            process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            deadline = time.monotonic() + 120
+            while process.poll() is None and time.monotonic() < deadline:
+                if being_written():
+                    process.send_signal(signal.SIGSTOP)
+                    if not output.exists():
+                        process.send_signal(stop)
+                        process.send_signal(signal.SIGCONT)
+                        process.wait()
+                        return process
+                    process.send_signal(signal.SIGCONT)
+                    break
+                time.sleep(0.0005)
+            process.wait()
+            output.unlink(missing_ok=True)
+            for leftover in output.parent.glob(".big_sweep.h5.*.tmp"):
+                leftover.unlink()
+        raise AssertionError("in 5 runs the stage never was caught before its output appeared")
+
     for stop in (signal.SIGKILL, signal.SIGTERM):
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        caught = False
-        deadline = time.monotonic() + 120
-        while process.poll() is None and time.monotonic() < deadline:
-            if being_written():
-                process.send_signal(stop)
-                caught = True
-                break
-            time.sleep(0.0005)
-        process.wait()
-        assert caught, "the stage finished before its temporary file was seen"
+        process = caught_in_the_act(stop)
         assert not output.exists()
         leftovers = list(output.parent.glob(".big_sweep.h5.*.tmp"))
         if stop == signal.SIGKILL:

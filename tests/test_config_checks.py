@@ -186,6 +186,18 @@ def test_few_training_windows_warn_in_the_log(config, cmu_root, tmp_path, capsys
     assert "warning" not in capsys.readouterr().err  # 112 windows
 
 
+def test_replay_without_any_period_names_its_delay(cmu_root, tmp_path):
+    """A clip too short to hold a cycle: the replay's delay in cycles has no length (found by the fuzz)."""
+    config = config_fuzz.smoke_config()
+    config_fuzz.put(config, ("experiments", "walk_root", "clips", 0, "stop"), 10)
+    outcome, message = config_fuzz.run_stages(config, "walk_root", cmu_root, tmp_path)
+    assert outcome == "stage error", message
+    assert LINE.match(message) and "\n" not in message
+    assert message.startswith("experiment walk_root: scenarios.left_leg_shift.replay.delay_cycles = 0.5: ")
+    assert message.endswith("give that clip a full cycle or more")
+    assert not (tmp_path / "walk_root" / "generated" / "left_leg_shift.h5").exists()
+
+
 def test_diverging_crbm_names_the_learning_rate(config, cmu_root, tmp_path):
     with pytest.raises(ConfigError) as info:
         _tiny(_section(config, "walk"), cmu_root, tmp_path, crbm_lr=1e300)

@@ -256,6 +256,11 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
             # an untrained or non-rhythmic model: fall back to the start clip's training period
             start = data["normalized"][data["clip_index"] == clip_names.index(compiled.start_clips[0])]
             period_s = analysis.estimate_period(start, section["fps"])
+            if not np.isfinite(period_s):
+                raise setting_error(section, f"scenarios.{scenario}.replay.delay_cycles", replay["delay_cycles"],
+                                    f"a delay in cycles needs a period, and neither the reference run nor the "
+                                    f"start clip {compiled.start_clips[0]} ({len(start)} frames) has one: give "
+                                    f"that clip a full cycle or more")
             log(f"{scenario}: the reference run is not periodic; using the training period {period_s:.3f} s")
         delay = int(round(replay["delay_cycles"] * period_s * section["fps"]))
         if rbm is None:  # the visible CRBM: the part's own angle channels

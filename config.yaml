@@ -38,6 +38,12 @@ defaults:
     # 1 and 10 give the same walk metrics to 4 digits (the free top units' weights
     # stay small), and 1 is ten times cheaper.
     gibbs_iterations: 1
+    # Single precision for the generator's products and states (the models train in
+    # float64). Study `precision` runs float64 beside it on seeds 0-4: no claim moves
+    # by more than 1e-5 and none changes its verdict, while a frame's (order*H, H)
+    # product reads half the bytes (one stream about 1.2x, 100 streams about 1.8x
+    # faster; `python -m tdbn bench`).
+    precision: float32
 
 experiments:
   walk:
@@ -326,6 +332,13 @@ studies:
       onset_1s5: {generate.control_onset_seconds: 1.5}
       onset_2s: {generate.control_onset_seconds: 2.0}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  # The generator in double precision beside the shipped float32 (`snakemake study_precision`):
+  # the same models, every frame's products and states in float64.
+  precision:
+    experiments: [walk, walk_run, three_motions]
+    variants:
+      float64: {generate.precision: float64}
+    seeds: [0, 1, 2, 3, 4]
   # The thesis's own settings beside the shipped ones (`snakemake study_thesis`): where the
   # shipped config departs from them (above, per experiment) the claims show the difference.
   thesis:

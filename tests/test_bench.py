@@ -22,13 +22,18 @@ def walk_data(cmu_root):
 
 def test_bench_prints_one_json_object_last(walk_data):
     stream = io.StringIO()
-    result = bench.main(json_output=True, walk=walk_data, repeats=1, stream=stream)
+    result = bench.main(json_output=True, walk=walk_data, repeats=1, stream=stream, precision="float32")
     last = json.loads(stream.getvalue().strip().splitlines()[-1])
     assert last == json.loads(json.dumps(result))
     for key in ("train_walk_s", "rbm_epochs_per_s", "sklearn_rbm_epochs_per_s", "generate_frames_per_s_single",
-                "generate_frames_per_s_batch100", "gemm_floor_frames_per_s",
-                "batch100_fraction_of_gemm_floor"):
+                "generate_frames_per_s_batch100", "gemm_floor_frames_per_s", "gemm_floor_float32_frames_per_s",
+                "batch100_fraction_of_gemm_floor", "batch100_fraction_of_own_precision_gemm_floor",
+                # the precision the pipeline does not use, beside it
+                "generate_frames_per_s_single_float64", "batch100_float64_fraction_of_gemm_floor"):
         assert last[key] > 0, key
+    # the batch's fraction of its own precision's floor is the batch over that floor
+    assert last["batch100_fraction_of_own_precision_gemm_floor"] == pytest.approx(
+        last["generate_frames_per_s_batch100"] / last["gemm_floor_float32_frames_per_s"])
 
 
 

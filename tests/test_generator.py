@@ -82,15 +82,22 @@ def test_past_shift_most_recent_first(models):
     np.testing.assert_array_equal(gen.past[:, 1:], past[:, :-1])
 
 
+# float32 rounds the models' arrays and every product: a step is the float64 reference of
+# the (float32) past to single precision, not to double
+TOLERANCE = {"float64": (1e-12, 1e-11), "float32": (2e-6, 2e-5)}
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
 @pytest.mark.parametrize("runs", [1, 3])
-def test_every_step_matches_reference_across_the_past_buffers_wrap(models, runs):
+def test_every_step_matches_reference_across_the_past_buffers_wrap(models, runs, precision):
     """One run keeps its past in a ring that is copied back every RING_SLACK frames, a
     batch in two alternating buffers: every step, before and after a wrap, is the
-    reference step of the past the generator reports."""
+    reference step of the past the generator reports, in either precision."""
     from tdbn.models.generator import RING_SLACK
 
     rbm, crbm = models
-    gen = Generator(rbm, crbm, _past(R=runs), gibbs_iterations=2)
+    state_atol, angle_atol = TOLERANCE[precision]
+    gen = Generator(rbm, crbm, _past(R=runs), gibbs_iterations=2, precision=precision)
     mask = np.zeros(H, bool)
     mask[:4] = True
     for frame in range(RING_SLACK + 2 * ORDER + 3):
@@ -99,8 +106,9 @@ def test_every_step_matches_reference_across_the_past_buffers_wrap(models, runs)
         before = gen.past
         v, x, after = _reference_step(rbm, crbm, before, control, iterations=2, clamp=clamp)
         hidden, angles = gen.step(control, clamp)
-        np.testing.assert_allclose(hidden, v, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(angles, x, rtol=0, atol=1e-11)
+        assert hidden.dtype == angles.dtype == gen.past.dtype == np.float64
+        np.testing.assert_allclose(hidden, v, rtol=0, atol=state_atol)
+        np.testing.assert_allclose(angles, x, rtol=0, atol=angle_atol)
         np.testing.assert_array_equal(gen.past[:, 1:], before[:, :-1])
         np.testing.assert_array_equal(gen.past[:, 0], hidden)
     assert gen.frame == RING_SLACK + 2 * ORDER + 3
@@ -169,7 +177,8 @@ def test_identical_starts_mean_field_identical_stochastic_different(models):
     assert set(np.unique(sampled)) <= {0.0, 1.0} and len({run.tobytes() for run in sampled}) > 1
 
 
-def test_run_equals_repeated_step(models):
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_run_equals_repeated_step(models, precision):
     rbm, crbm = models
     mean, std = np.arange(NV, dtype=float), np.linspace(1, 3, NV)
     mask = np.zeros(H, bool)
@@ -181,8 +190,8 @@ def test_run_equals_repeated_step(models):
 
     for mode in ("mean_field", "stochastic"):
         for schedule in (None, controls):
-            a = Generator(rbm, crbm, _past(R=3), mode=mode, normalizer=(mean, std), random_state=9)
-            b = Generator(rbm, crbm, _past(R=3), mode=mode, normalizer=(mean, std), random_state=9)
+            a = Generator(rbm, crbm, _past(R=3), mode=mode, normalizer=(mean, std), random_state=9, precision=precision)
+            b = Generator(rbm, crbm, _past(R=3), mode=mode, normalizer=(mean, std), random_state=9, precision=precision)
             hidden, angles = a.run(10, control_schedule=schedule, clamp_schedule=clamp_at)
             assert hidden.shape == (3, 10, H) and angles.shape == (3, 10, NV)
             for t in range(10):
@@ -200,12 +209,34 @@ def test_normalizer_denormalises(models):
     np.testing.assert_allclose(normalised, rbm.decode(hidden), rtol=1e-12)
 
 
+def test_float32_is_single_precision_and_draws_the_float64_random_stream(models):
+    """float32 returns float64 arrays holding float32 values; stochastic mode draws the same
+    uniforms as float64, so its binary states agree but where a probability lies within
+    single-precision rounding of its uniform."""
+    rbm, crbm = models
+    single = Generator(rbm, crbm, _past(R=4), mode="stochastic", random_state=3, precision="float32")
+    double = Generator(rbm, crbm, _past(R=4), mode="stochastic", random_state=3)
+    hidden_single, angles_single = single.run(30)
+    hidden_double, _ = double.run(30)
+    assert hidden_single.dtype == angles_single.dtype == np.float64
+    np.testing.assert_array_equal(angles_single, angles_single.astype(np.float32))
+    assert set(np.unique(hidden_single)) <= {0.0, 1.0}
+    assert np.mean(hidden_single == hidden_double) > 0.99
+    # and the float32 kernels really compute in float32: the mean-field states are not float64's
+    mean_single, _ = Generator(rbm, crbm, _past(R=4), precision="float32").run(3)
+    mean_double, _ = Generator(rbm, crbm, _past(R=4)).run(3)
+    assert not np.array_equal(mean_single, mean_double)
+    np.testing.assert_allclose(mean_single, mean_double, rtol=0, atol=1e-5)
+
+
 def test_bad_arguments(models):
     rbm, crbm = models
     with pytest.raises(ValueError, match="past_hidden"):
         Generator(rbm, crbm, np.zeros((1, 2, H)))
     with pytest.raises(ValueError, match="mode"):
         Generator(rbm, crbm, _past(), mode="greedy")
+    with pytest.raises(ValueError, match="precision must be one of"):
+        Generator(rbm, crbm, _past(), precision="float16")
     gen = Generator(rbm, crbm, _past(R=2))
     with pytest.raises(ValueError, match="control"):
         gen.step(np.zeros(K2 + 1))

@@ -272,6 +272,21 @@ def test_session_applies_a_control_from_the_next_frame(tiny_model):
     assert changed["label"] in tiny_model.clip_names
 
 
+def test_session_generates_in_the_configs_precision(tiny_model):
+    """The player runs the generator as the scenarios do: generate.precision (float32 shipped)."""
+    import dataclasses
+
+    assert tiny_model.precision == "float32"
+    control = tiny_model.default_control()
+    single = tiny_model.new_generator(control)
+    double = dataclasses.replace(tiny_model, precision="float64").new_generator(control)
+    assert (single.precision, double.precision) == ("float32", "float64")
+    vector = tiny_model.control_vector(control)
+    hidden_single, _ = single.step(vector)
+    hidden_double, _ = double.step(vector)
+    np.testing.assert_allclose(hidden_single, hidden_double, rtol=0, atol=1e-5)
+
+
 def test_session_reaches_a_new_control_over_the_onset(tiny_model):
     """With generate.control_onset_seconds the control moves linearly to the one asked for, as
     the scenarios' does; a request during the onset starts from where the control had come."""

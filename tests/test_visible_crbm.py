@@ -92,6 +92,12 @@ def test_generator_runs_the_visible_crbm_on_angles():
     assert not np.allclose(sampled[0], sampled[1])
     free, _ = Generator(None, model, past, gibbs_iterations=2).run(5)
     assert np.isfinite(free).all()
+    # float32: the same conditionals in single precision, free and clamped
+    for top in (schedule, None):
+        single, _ = Generator(None, model, past, gibbs_iterations=2, precision="float32").run(5, top)
+        double, _ = Generator(None, model, past, gibbs_iterations=2).run(5, top)
+        assert not np.array_equal(single, double)
+        np.testing.assert_allclose(single, double, rtol=1e-5, atol=1e-5)
 
 
 def test_bad_input_is_rejected():

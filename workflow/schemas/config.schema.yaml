@@ -40,6 +40,7 @@ $defs:
       mode: {enum: [mean_field, stochastic]}
       gibbs_iterations: {type: integer, minimum: 1}
       control_onset_seconds: {type: number, minimum: 0, description: "a changed control is reached linearly over this long (scenarios and player; 0 or absent: a step)"}
+      precision: {enum: [float64, float32], description: "floating point of the generator's products and states (scenarios and player; absent: float64)"}
   clip:
     type: object
     additionalProperties: false

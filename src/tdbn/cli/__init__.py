@@ -136,8 +136,9 @@ def _run_bench(args: argparse.Namespace) -> int:
     from tdbn.experiments.config import load_config
 
     config = load_config(args.config)
-    gibbs = config["defaults"]["generate"]["gibbs_iterations"]
-    bench.main(json_output=args.json, repeats=args.repeats, gibbs_iterations=gibbs,
+    generate = config["defaults"]["generate"]
+    bench.main(json_output=args.json, repeats=args.repeats, gibbs_iterations=generate["gibbs_iterations"],
+               precision=generate.get("precision", "float64"),
                walk=lambda: bench.load_walk(config), dag=None if args.no_dag else (args.snakefile, [args.config]))
     return 0
 

@@ -12,12 +12,17 @@ Measures, on the walk training data (``T`` frames of 56 normalised joint angles)
   second of the mean-field :class:`tdbn.models.generator.Generator` (free top layer,
   ``gibbs_iterations`` per frame) with R = 1 and R = 100 streams, stepped a frame at a
   time (hidden state and angles out every frame); ``run_frames_per_s_*`` the same
-  through ``Generator.run``, which also stores every frame of every run;
+  through ``Generator.run``, which also stores every frame of every run. The plain
+  keys are the first of ``precisions`` (the pipeline's ``generate.precision``), the
+  others carry the suffix ``_<precision>``;
 * ``gemm_floor_frames_per_s``: 100 times the number of (100, 450) @ (450, 150)
   float64 products per second (the dynamic-bias product of one batched frame; the
-  better of BLAS's default threads and one thread), an upper bound for the batched
-  generator, and ``batch100_fraction_of_gemm_floor`` (the generator also runs
-  ``gibbs_iterations`` Gibbs alternations a frame, so it cannot reach the floor);
+  better of BLAS's default threads and one thread), an upper bound for a float64
+  batched generator; ``gemm_floor_float32_frames_per_s`` the same in float32;
+  ``batch100_fraction_of_gemm_floor`` the batch against the float64 floor and
+  ``batch100_fraction_of_own_precision_gemm_floor`` against the floor of the
+  generator's own precision (the generator also runs ``gibbs_iterations`` Gibbs
+  alternations a frame, so it cannot reach its floor);
 * ``dag_s``, ``jobs``, ``light_job_median_s`` (unless skipped): the wall time of
   ``snakemake --cores 2`` over the whole default DAG in a fresh temporary folder, the
   number of jobs it ran, and the median wall time of the light jobs (``preprocess``,
@@ -75,6 +80,11 @@ def load_walk(config: dict | None = None, data_h5: str | Path | None = "results/
     return data.normalized, data.part
 
 
+def _tag(precision: str, precisions: Sequence[str]) -> str:
+    """Key suffix of a precision: none for the first (the pipeline's), ``_<precision>`` for the others."""
+    return "" if precision == precisions[0] else f"_{precision}"
+
+
 def _best_time(function: Callable[[], object], repeats: int) -> float:
     best = np.inf
     for _ in range(repeats):
@@ -94,6 +104,7 @@ def run_benchmark(
     gibbs_iterations: int = 10,
     progress: Callable[[str], None] | None = None,
     seed: int = 0,
+    precisions: Sequence[str] = ("float64", "float32"),
 ) -> dict:
     """Run every measurement (see the module docstring); returns a flat dict of numbers."""
     say = progress or (lambda message: None)
@@ -147,48 +158,56 @@ def run_benchmark(
     # frame of every run in fresh (R, T, H) arrays and decodes them at the end.
     rbm, crbm, hidden = fitted["rbm"], fitted["crbm"], fitted["hidden"]
     start_past = hidden[[2, 1, 0]][None]  # most recent first
-    for suffix, runs, frames in (("single", 1, generate_frames_single), ("batch100", 100, generate_frames_batch)):
-        say(f"generation: R = {runs}, {frames} frames, gibbs_iterations = {gibbs_iterations}, x{repeats}")
+    for precision in precisions:
+        tag = _tag(precision, precisions)
+        for suffix, runs, frames in (("single", 1, generate_frames_single), ("batch100", 100, generate_frames_batch)):
+            say(f"generation: R = {runs}, {frames} frames, gibbs_iterations = {gibbs_iterations}, "
+                f"{precision}, x{repeats}")
 
-        def engine():
-            return Generator(rbm, crbm, np.repeat(start_past, runs, axis=0), gibbs_iterations=gibbs_iterations)
+            def engine():
+                return Generator(rbm, crbm, np.repeat(start_past, runs, axis=0), gibbs_iterations=gibbs_iterations,
+                                 precision=precision)
 
-        def stream():
-            generator = engine()
-            with threadpool_limits(generator.blas_threads, "blas") if generator.blas_threads else nullcontext():
-                for _ in range(frames):
-                    generator.step()
+            def stream():
+                generator = engine()
+                with threadpool_limits(generator.blas_threads, "blas") if generator.blas_threads else nullcontext():
+                    for _ in range(frames):
+                        generator.step()
 
-        result[f"generate_frames_per_s_{suffix}"] = runs * frames / _best_time(stream, repeats)
-        result[f"run_frames_per_s_{suffix}"] = runs * frames / _best_time(lambda: engine().run(frames), repeats)
-        say(f"  streams {result[f'generate_frames_per_s_{suffix}']:.0f} frames/s, "
-            f"run {result[f'run_frames_per_s_{suffix}']:.0f} frames/s")
+            streams, whole = f"generate_frames_per_s_{suffix}{tag}", f"run_frames_per_s_{suffix}{tag}"
+            result[streams] = runs * frames / _best_time(stream, repeats)
+            result[whole] = runs * frames / _best_time(lambda: engine().run(frames), repeats)
+            say(f"  streams {result[streams]:.0f} frames/s, run {result[whole]:.0f} frames/s")
 
-    # 4. The matmul bound of one batched frame.
-    a = np.random.default_rng(seed).random((100, 3 * n_hidden))
-    b = crbm.autoregressive_.reshape(3 * n_hidden, n_hidden)
-    out = np.empty((100, n_hidden))
-    n_products = 200
+    # 4. The matmul bound of one batched frame, in float64 (the floor the targets name) and float32.
+    floors = {}
+    for floor_precision in ("float64", "float32"):
+        a = np.random.default_rng(seed).random((100, 3 * n_hidden)).astype(floor_precision)
+        b = crbm.autoregressive_.reshape(3 * n_hidden, n_hidden).astype(floor_precision)
+        out = np.empty((100, n_hidden), floor_precision)
+        n_products = 200
 
-    def products():
-        for _ in range(n_products):
-            np.dot(a, b, out=out)
+        def products():
+            for _ in range(n_products):
+                np.dot(a, b, out=out)
 
-    per_s_default = n_products / _best_time(products, repeats)
-    with threadpool_limits(1, "blas"):
-        per_s_single = n_products / _best_time(products, repeats)
-    per_s = max(per_s_default, per_s_single)  # the machine's best
-    result["matmul_products_per_s_batch100_blas_default"] = per_s_default
-    result["matmul_products_per_s_batch100_blas_1thread"] = per_s_single
-    result["matmul_products_per_s_batch100"] = per_s
-    result["gemm_floor_frames_per_s"] = 100 * per_s
-    result["batch100_fraction_of_gemm_floor"] = (
-        result["generate_frames_per_s_batch100"] / result["gemm_floor_frames_per_s"]
-    )
-    say(
-        f"  GEMM floor {result['gemm_floor_frames_per_s']:.0f} frames/s; batch100 reaches "
-        f"{result['batch100_fraction_of_gemm_floor']:.1%} (with {gibbs_iterations} Gibbs iterations a frame)"
-    )
+        per_s_default = n_products / _best_time(products, repeats)
+        with threadpool_limits(1, "blas"):
+            per_s_single = n_products / _best_time(products, repeats)
+        per_s = max(per_s_default, per_s_single)  # the machine's best
+        tag = "" if floor_precision == "float64" else f"_{floor_precision}"
+        result[f"matmul_products_per_s_batch100_blas_default{tag}"] = per_s_default
+        result[f"matmul_products_per_s_batch100_blas_1thread{tag}"] = per_s_single
+        result[f"matmul_products_per_s_batch100{tag}"] = per_s
+        result[f"gemm_floor{tag}_frames_per_s"] = floors[floor_precision] = 100 * per_s
+        say(f"  {floor_precision} GEMM floor {floors[floor_precision]:.0f} frames/s")
+    for precision in precisions:
+        tag = _tag(precision, precisions)
+        batch = result[f"generate_frames_per_s_batch100{tag}"]
+        result[f"batch100{tag}_fraction_of_gemm_floor"] = batch / floors["float64"]
+        result[f"batch100{tag}_fraction_of_own_precision_gemm_floor"] = batch / floors[precision]
+        say(f"  {precision} batch100 reaches {batch / floors['float64']:.1%} of the float64 floor, "
+            f"{batch / floors[precision]:.1%} of its own precision's (with {gibbs_iterations} Gibbs iterations a frame)")
     return result
 
 
@@ -230,12 +249,14 @@ def _benchmark_seconds(path: Path) -> float:
 
 
 def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None, gibbs_iterations: int = 1,
-         dag: tuple[str | Path, Sequence[str | Path]] | None = None) -> dict:
+         dag: tuple[str | Path, Sequence[str | Path]] | None = None, precision: str = "float64") -> dict:
     """Print progress lines, then the results (one JSON object, last, if ``json_output``).
 
     ``walk`` is ``(normalized (T, 56), part (56,))``, a callable returning it, or
     ``None`` for :func:`load_walk`. ``dag`` is ``(Snakefile, config files)`` of a DAG
-    to time with :func:`run_dag`, or ``None`` to skip it.
+    to time with :func:`run_dag`, or ``None`` to skip it. ``precision`` is the generator's
+    (the config's ``generate.precision``): its figures have the plain keys, the other
+    precision's the suffix ``_<precision>``.
     """
     stream = stream or sys.stdout
 
@@ -248,7 +269,9 @@ def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None, gi
         say("loading the walk data")
         walk = walk()
     frames, part = walk
-    result = run_benchmark(frames, part, repeats=repeats, progress=say, gibbs_iterations=gibbs_iterations)
+    other = "float32" if precision == "float64" else "float64"
+    result = run_benchmark(frames, part, repeats=repeats, progress=say, gibbs_iterations=gibbs_iterations,
+                           precisions=(precision, other))
     if dag is not None:
         result.update(run_dag(*dag, progress=say))
     if json_output:

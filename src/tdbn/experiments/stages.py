@@ -240,7 +240,8 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
 
     def engine() -> Generator:
         return Generator(rbm, crbm, past, mode=compiled.mode,
-                         gibbs_iterations=section["generate"]["gibbs_iterations"], random_state=rng_run)
+                         gibbs_iterations=section["generate"]["gibbs_iterations"], random_state=rng_run,
+                         precision=section["generate"].get("precision", "float64"))
 
     extra: dict[str, Any] = {}
     attrs: dict[str, Any] = {} if period_frames is None else {"phase_period_frames": period_frames}

@@ -46,6 +46,16 @@ def _logistic_of_half_(half_x: np.ndarray, sign: float = 1.0) -> np.ndarray:
     return half_x
 
 
+def _affine_(x: np.ndarray, matrix: np.ndarray, bias: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out <- x @ matrix + bias`` for ``x`` (..., n) and ``matrix`` (n, m); returns ``out``."""
+    if x.ndim == 2:  # np.dot: the same BLAS call as matmul's here, a microsecond less per call
+        np.dot(x, matrix, out=out)
+    else:
+        np.matmul(x, matrix, out=out)
+    out += bias
+    return out
+
+
 def rbm_fitted_attributes(weights, visible_bias, hidden_bias, mask=None) -> dict[str, np.ndarray]:
     """The fitted attributes of an RBM from stored arrays (e.g. the ``rbm.h5`` artefact), checked."""
     weights = np.array(weights, dtype=np.float64)
@@ -105,13 +115,16 @@ class RBMConditionals:
         return self._decode(hidden, np.empty(hidden.shape[:-1] + self.visible_bias_.shape))
 
     def _decode(self, hidden, out):
-        """:meth:`decode` unchecked, into ``out`` (the Generator's per-frame kernel)."""
-        if hidden.ndim == 2:  # np.dot: the same BLAS call as matmul's here, a microsecond less per call
-            np.dot(hidden, self.weights_.T, out=out)
-        else:
-            np.matmul(hidden, self.weights_.T, out=out)
-        out += self.visible_bias_
-        return out
+        """:meth:`decode` unchecked, into ``out``."""
+        return _affine_(hidden, self.weights_.T, self.visible_bias_, out)
+
+    def _decode_kernel(self, dtype=np.float64):
+        """The Generator's decode, ``(hidden, out) -> out``: :meth:`_decode` in float64, else the
+        same product with the weights and bias cast once to ``dtype`` (``hidden``, ``out`` of it)."""
+        if np.dtype(dtype) == np.float64:
+            return self._decode
+        weights_T, bias = self.weights_.T.astype(dtype), self.visible_bias_.astype(dtype)
+        return lambda hidden, out: _affine_(hidden, weights_T, bias, out)
 
     def free_energy(self, X):
         """``F(v) = sum (v - b)^2 / 2 - sum_j softplus(c_j + v . W[:, j])``, shape ``(...)``."""
@@ -170,10 +183,11 @@ class CRBMConditionals:
         out += self.hidden_bias_
         return logistic_(out)
 
-    def _frame_kernels(self) -> CRBMFrameKernels:
+    def _frame_kernels(self, dtype=np.float64) -> CRBMFrameKernels:
         """The Generator's per-frame kernels (the three conditionals above, unchecked, into its
-        buffers, where the checks would cost a third of a frame), prepared from the fitted arrays."""
-        return CRBMFrameKernels(self)
+        buffers, where the checks would cost a third of a frame), prepared from the fitted arrays
+        in ``dtype``."""
+        return CRBMFrameKernels(self, dtype)
 
     def sample_visible_(self, probabilities, rng, uniforms):
         """A binary sample of ``probabilities``, written over them (``uniforms`` a buffer of their shape)."""
@@ -211,15 +225,21 @@ class CRBMFrameKernels:
     c / 2`` has the bits of ``(a @ W + c) / 2``. :meth:`dynamic_bias` therefore returns
     ``b* / 2``, which :meth:`visible_probability` expects. The arrays are copies taken
     at construction: refitting the model needs new kernels.
+
+    ``dtype`` float32 rounds the halved arrays once to single precision; the buffers the
+    kernels are given must then be float32 too (:class:`~tdbn.models.generator.Generator`'s
+    ``precision``).
     """
 
-    def __init__(self, model: CRBMConditionals):
+    def __init__(self, model: CRBMConditionals, dtype=np.float64):
         A = model.autoregressive_
-        self.half_stacked_autoregressive = 0.5 * A.reshape(A.shape[0] * A.shape[1], A.shape[2])  # (order*H, H)
-        self.half_visible_bias = 0.5 * model.visible_bias_  # (H,)
-        self.half_weights = 0.5 * model.weights_  # (H, K2)
+        cast = np.dtype(dtype)
+        stacked = A.reshape(A.shape[0] * A.shape[1], A.shape[2])
+        self.half_stacked_autoregressive = (0.5 * stacked).astype(cast, copy=False)  # (order*H, H)
+        self.half_visible_bias = (0.5 * model.visible_bias_).astype(cast, copy=False)  # (H,)
+        self.half_weights = (0.5 * model.weights_).astype(cast, copy=False)  # (H, K2)
         self.half_weights_T = self.half_weights.T  # (K2, H)
-        self.half_hidden_bias = 0.5 * model.hidden_bias_  # (K2,)
+        self.half_hidden_bias = (0.5 * model.hidden_bias_).astype(cast, copy=False)  # (K2,)
 
     def dynamic_bias(self, past_flat, out):
         """``out <- b* / 2 = (b + past_flat @ A_stacked) / 2``; ``past_flat`` (R, order * H)."""

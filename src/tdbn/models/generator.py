@@ -29,6 +29,7 @@ from tdbn.models.conditionals import CRBMConditionals, RBMConditionals
 __all__ = ["Generator"]
 
 _MODES = ("mean_field", "stochastic")
+PRECISIONS = ("float64", "float32")
 
 # From this many runs on, a batch's per-frame product is large enough for BLAS threads.
 BATCH_THREADS_FROM = 32
@@ -77,6 +78,11 @@ class Generator:
         give; BLAS's own threads for larger batches, whose (R, order*H) x (order*H, H)
         product is worth splitting (measured on 2 cores: 1 run 1 thread; 100 runs
         170 us with 2 threads against 280 us with one).
+    precision : {"float64", "float32"}, default="float64"
+        The floating-point type of every per-frame product and state. ``"float32"``
+        rounds the models' arrays once to single precision and keeps the state in it:
+        the (order*H, H) product a frame reads half the bytes. Whatever the precision,
+        what the Generator returns is float64 (float32 values, exactly).
 
     Notes
     -----
@@ -104,9 +110,14 @@ class Generator:
         normalizer=None,
         random_state=None,
         blas_threads: int | str | None = "auto",
+        precision: str = "float64",
     ):
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+        self.precision = precision
+        self._dtype = dtype = np.dtype(precision)
         if int(gibbs_iterations) < 1:
             raise ValueError("gibbs_iterations must be >= 1")
         self.rbm, self.crbm = rbm, crbm
@@ -120,12 +131,12 @@ class Generator:
         A = crbm.autoregressive_
         self.order, self.n_hidden = A.shape[0], A.shape[1]
         self.n_top = crbm.weights_.shape[1]
-        self._kernels = crbm._frame_kernels()
+        self._kernels = crbm._frame_kernels(dtype)
         if rbm is not None and rbm.weights_.shape[1] != self.n_hidden:
             raise ValueError(
                 f"RBM has {rbm.weights_.shape[1]} hidden units, CRBM {self.n_hidden} visibles"
             )
-        past = np.array(past_hidden, dtype=np.float64)
+        past = np.array(past_hidden, dtype=dtype)
         if past.ndim == 2:
             past = past[None]
         if past.ndim != 3 or past.shape[1:] != (self.order, self.n_hidden):
@@ -144,7 +155,7 @@ class Generator:
         self._ring_mode = R == 1
         if self._ring_mode:
             self._slack = max(self.order, RING_SLACK)
-            self._ring = np.empty((R, self._slack + self.order, H))
+            self._ring = np.empty((R, self._slack + self.order, H), dtype)
             self._ring[:, self._slack :] = past
             self._windows = [self._ring[:, p : p + self.order].reshape(R, self.order * H)
                              for p in range(self._slack + 1)]
@@ -154,28 +165,29 @@ class Generator:
             self._buffers = [np.ascontiguousarray(past), np.empty_like(past)]
             self._windows = [buffer.reshape(R, self.order * H) for buffer in self._buffers]
             self._p = 0  # the buffer holding the current window
-        self._dyn = np.empty((R, H))
-        self._v = np.empty((R, H))
-        self._h = np.empty((R, self.n_top))
+        self._dyn = np.empty((R, H), dtype)
+        self._v = np.empty((R, H), dtype)
+        self._h = np.empty((R, self.n_top), dtype)
+        # the uniforms (and normals) of stochastic mode stay float64: the same random stream at any precision
         self._u_v = np.empty((R, H))
         self._u_h = np.empty((R, self.n_top))
         self._n_visible = self.n_hidden if rbm is None else rbm.weights_.shape[0]
         self._frame_angles_shape = (R, self._n_visible)
-        self._rbm_decode = None if rbm is None else rbm._decode  # bound once: a step's decode is ~2 us
+        self._rbm_decode = None if rbm is None else rbm._decode_kernel(dtype)  # bound once: a step's decode is ~2 us
         if normalizer is None:
             self._mean = self._std = None
         else:
             mean, std = normalizer
-            self._mean = np.asarray(mean, dtype=np.float64).reshape(self._n_visible)
-            self._std = np.asarray(std, dtype=np.float64).reshape(self._n_visible)
+            self._mean = np.asarray(mean, dtype=dtype).reshape(self._n_visible)
+            self._std = np.asarray(std, dtype=dtype).reshape(self._n_visible)
         self.frame = 0
 
     @property
     def past(self) -> np.ndarray:
         """Copy of the current past hidden states, (R, order, H), most recent first."""
         if self._ring_mode:
-            return self._ring[:, self._p : self._p + self.order].copy()
-        return self._buffers[self._p].copy()
+            return self._ring[:, self._p : self._p + self.order].astype(np.float64)
+        return self._buffers[self._p].astype(np.float64)
 
     # ---------------------------------------------------------------- internals
     def _sample_(self, probabilities, uniforms):
@@ -193,7 +205,7 @@ class Generator:
             return None
         mask, values = clamp
         mask = np.asarray(mask, dtype=bool)
-        values = np.asarray(values, dtype=np.float64)
+        values = np.asarray(values, dtype=self._dtype)
         if mask.shape != (self.n_hidden,):
             raise ValueError(f"clamp mask must have shape ({self.n_hidden},), got {mask.shape}")
         if values.shape not in ((self.n_hidden,), (self.n_runs, self.n_hidden)):
@@ -222,7 +234,8 @@ class Generator:
             Decoded joint angles (degrees if a normalizer was given, else normalised).
         """
         v = self._advance(control, clamp)
-        return v.copy(), self._decode(v, np.empty(self._frame_angles_shape))
+        angles = self._decode(v, np.empty(self._frame_angles_shape, self._dtype))
+        return v.astype(np.float64), angles.astype(np.float64, copy=False)
 
     def _decode(self, hidden, out):
         """Joint angles of hidden states (..., H) into ``out`` (..., n_visible): the RBM's
@@ -253,7 +266,7 @@ class Generator:
         # the model's per-frame kernels, unchecked: the buffers' shapes were checked once, in __init__
         dyn = kernels.dynamic_bias(past_flat, self._dyn)
         if control is not None:
-            control = np.asarray(control, dtype=np.float64)
+            control = np.asarray(control, dtype=self._dtype)
             if control.shape not in ((self.n_top,), (self.n_runs, self.n_top)):
                 raise ValueError(
                     f"control must have shape ({self.n_top},) or ({self.n_runs}, {self.n_top}), "
@@ -311,13 +324,13 @@ class Generator:
         """
         n_frames = int(n_frames)
         if control_schedule is not None:
-            control_schedule = np.asarray(control_schedule, dtype=np.float64)
+            control_schedule = np.asarray(control_schedule, dtype=self._dtype)
             if control_schedule.shape[0] < n_frames:
                 raise ValueError(
                     f"control_schedule has {control_schedule.shape[0]} rows, need {n_frames}"
                 )
         R, H = self.n_runs, self.n_hidden
-        hidden = np.empty((R, n_frames, H))
+        hidden = np.empty((R, n_frames, H), self._dtype)
         limits = nullcontext() if self.blas_threads is None else threadpool_limits(self.blas_threads, "blas")
         with limits:
             for t in range(n_frames):
@@ -325,5 +338,5 @@ class Generator:
                 clamp = None if clamp_schedule is None else clamp_schedule(t)
                 hidden[:, t] = self._advance(control, clamp)
             # decoding is per frame and independent: one product for the whole run
-            angles = self._decode(hidden, np.empty((R, n_frames, self._n_visible)))
-        return hidden, angles
+            angles = self._decode(hidden, np.empty((R, n_frames, self._n_visible), self._dtype))
+        return hidden.astype(np.float64, copy=False), angles.astype(np.float64, copy=False)

@@ -9,8 +9,6 @@ to it, exactly as the TDBN's CRBM clamps its top layer.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 from sklearn.base import BaseEstimator
 
@@ -113,28 +111,18 @@ class VisibleCRBM(BaseEstimator):
         return self._top_probability(visible, out, None if past is None else self._past_flat(past))
 
     # The unchecked per-frame kernels of the three methods above (the Generator's fast path).
-    def _frame_kernels(self):
-        """The Generator's per-frame kernels: this model's own (its visibles are Gaussian)."""
-        return SimpleNamespace(dynamic_bias=self._dynamic_bias, visible_probability=self._visible_probability,
-                               top_probability=self._top_probability)
+    def _frame_kernels(self, dtype=np.float64) -> VisibleCRBMFrameKernels:
+        """The Generator's per-frame kernels: this model's own (its visibles are Gaussian), in ``dtype``."""
+        return VisibleCRBMFrameKernels(self, dtype)
 
     def _dynamic_bias(self, past_flat, out):
-        D = self.autoregressive_.shape[1]
-        np.dot(past_flat, self.autoregressive_.reshape(-1, D), out=out)
-        out += self.visible_bias_
-        return out
+        return self._frame_kernels().dynamic_bias(past_flat, out)
 
     def _visible_probability(self, hidden, dynamic_bias, out):
-        np.dot(hidden, self.weights_.T, out=out)
-        out += dynamic_bias
-        return out
+        return self._frame_kernels().visible_probability(hidden, dynamic_bias, out)
 
     def _top_probability(self, visible, out, past_flat):
-        np.dot(visible, self.weights_, out=out)
-        out += self.hidden_bias_
-        if past_flat is not None:
-            out += past_flat @ self.past_to_hidden_.reshape(-1, self.weights_.shape[1])
-        return logistic_(out)
+        return self._frame_kernels().top_probability(visible, out, past_flat)
 
     def sample_visible_(self, mean, rng, scratch):
         """A sample of ``N(mean, I)`` written over ``mean`` (``scratch`` a buffer of its shape)."""
@@ -216,3 +204,41 @@ class VisibleCRBM(BaseEstimator):
         self.weights_, self.visible_bias_, self.hidden_bias_ = W, a, c
         self.reconstruction_error_ = monitor.errors
         return self
+
+
+class VisibleCRBMFrameKernels:
+    """A fitted visible CRBM's three conditionals, unchecked, into given buffers: the one
+    implementation, which the estimator's methods and the Generator both run.
+
+    ``dtype`` float64 (the default) takes the fitted arrays as they are (views, no copy);
+    another dtype casts them once here, and the buffers passed in must be of that dtype.
+    """
+
+    def __init__(self, model: VisibleCRBM, dtype=np.float64):
+        D, K = model.weights_.shape
+        cast = np.dtype(dtype)
+        self.stacked_autoregressive = model.autoregressive_.reshape(-1, D).astype(cast, copy=False)  # (order*D, D)
+        self.stacked_past_to_hidden = model.past_to_hidden_.reshape(-1, K).astype(cast, copy=False)  # (order*D, K)
+        self.weights = model.weights_.astype(cast, copy=False)  # (D, K)
+        self.visible_bias = model.visible_bias_.astype(cast, copy=False)
+        self.hidden_bias = model.hidden_bias_.astype(cast, copy=False)
+
+    def dynamic_bias(self, past_flat, out):
+        """``out <- a* = a + past_flat @ A_stacked``; ``past_flat`` (R, order * D)."""
+        np.dot(past_flat, self.stacked_autoregressive, out=out)
+        out += self.visible_bias
+        return out
+
+    def visible_probability(self, hidden, dynamic_bias, out):
+        """``out <- a* + hidden @ W^T``, the mean of ``p(v | h, past)``."""
+        np.dot(hidden, self.weights.T, out=out)
+        out += dynamic_bias
+        return out
+
+    def top_probability(self, visible, out, past_flat):
+        """``out <- sigmoid(c* + visible @ W)``, ``c* = c + past_flat @ B_stacked`` (``past_flat`` None: ``c``)."""
+        np.dot(visible, self.weights, out=out)
+        out += self.hidden_bias
+        if past_flat is not None:
+            out += past_flat @ self.stacked_past_to_hidden
+        return logistic_(out)

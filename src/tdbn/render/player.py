@@ -183,6 +183,7 @@ class PlayerModel:
     mode: str
     gibbs_iterations: int
     seed: int = 0
+    precision: str = "float64"  # the generator's floating point (generate.precision)
     onset_frames: int = 0  # a changed control is reached over this many frames (0: a step)
     joint_names: list[str] = field(default_factory=list)
     segments: list[list[int]] = field(default_factory=list)
@@ -232,6 +233,7 @@ class PlayerModel:
             gibbs_iterations=int(section["generate"]["gibbs_iterations"]),
             seed=int(section["seed"] if seed is None else seed), warnings=warnings,
             onset_frames=onset_frames({**section, "fps": fps}),
+            precision=section["generate"].get("precision", "float64"),
         )
         model._prepare_drawing(data["angles"])
         return model
@@ -337,7 +339,7 @@ class PlayerModel:
         past = initial_past(self.hidden, self.clip_index, self.clip_names, scenario, self.crbm.order,
                             np.random.default_rng(0))
         return Generator(self.rbm, self.crbm, past, mode=self.mode, gibbs_iterations=self.gibbs_iterations,
-                         random_state=random_state, blas_threads=None)
+                         random_state=random_state, blas_threads=None, precision=self.precision)
 
     def draw(self, normalized_angles: np.ndarray) -> tuple[list[list[float]], str]:
         """Side-view joint positions ``[[z, y], ...]`` and the label of one normalised frame (1, 56)."""

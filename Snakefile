@@ -10,7 +10,12 @@ min_version("9.0")
 # Every rule runs on one core (threads: 1), so BLAS gets one thread: a pool of threads per job
 # costs about 0.1 s of CPU at start-up in each of the DAG's jobs (half a light job's CPU), and
 # two jobs side by side would otherwise spin each other's BLAS threads off the two cores.
-shell.prefix("set -euo pipefail; export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1; ")
+# Each job imports the package from its source, so its compiled modules are cached (in
+# src/tdbn/**/__pycache__, beside the installed packages' own) even where
+# PYTHONDONTWRITEBYTECODE is set, as on this machine, where compiling them again cost every
+# job about 45 ms (0.29 -> 0.24 s for a generate job).
+shell.prefix("set -euo pipefail; export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1; "
+             "unset PYTHONDONTWRITEBYTECODE; ")
 
 
 configfile: "config.yaml"

@@ -101,7 +101,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                ("--asf", {"help": "the experiment's ASF skeleton (the root metrics of root: velocity)"}))
     bench = sub.add_parser("bench", help="time training and generation; the last line is one JSON object with --json")
     bench.add_argument("--json", action="store_true", help="print the results as one JSON object, last")
-    bench.add_argument("--repeats", type=int, default=3, help="repeats of each timing (the best is kept)")
+    bench.add_argument("--repeats", type=int, default=5, help="repeats of each timing (the best is kept)")
     bench.add_argument("--config", default="config.yaml",
                        help="config whose defaults.generate.gibbs_iterations the generator runs with, "
                             "and whose DAG is timed")

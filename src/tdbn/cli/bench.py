@@ -29,7 +29,8 @@ Measures, on the walk training data (``T`` frames of 56 normalised joint angles)
   ``encode``) as their ``benchmark:`` files record it.
 
 Timings are best-of-``repeats`` wall-clock times (``time.perf_counter``), except the
-DAG's, which runs once; on a shared machine they move with its load, which
+DAG's, which runs once; the generation's repeats take turns across precisions and
+shapes (each lasts tens of milliseconds, shorter than the host's slow stretches); on a shared machine they move with its load, which
 ``load_average_1min_at_start`` records (``os.getloadavg``; above ``cpu_count`` the
 processes wait for a core).
 """
@@ -97,7 +98,7 @@ def _best_time(function: Callable[[], object], repeats: int) -> float:
 def run_benchmark(
     walk_frames,
     part,
-    repeats: int = 3,
+    repeats: int = 5,
     rbm_epochs: int = 200,
     generate_frames_single: int = 2000,
     generate_frames_batch: int = 200,
@@ -158,56 +159,76 @@ def run_benchmark(
     # frame of every run in fresh (R, T, H) arrays and decodes them at the end.
     rbm, crbm, hidden = fitted["rbm"], fitted["crbm"], fitted["hidden"]
     start_past = hidden[[2, 1, 0]][None]  # most recent first
+    shapes = (("single", 1, generate_frames_single), ("batch100", 100, generate_frames_batch))
+    say(f"generation: R = 1 ({generate_frames_single} frames) and R = 100 ({generate_frames_batch} frames), "
+        f"gibbs_iterations = {gibbs_iterations}, {' and '.join(precisions)}, and the GEMM floors, "
+        f"x{repeats} (interleaved)")
+
+    def engine(runs: int, precision: str) -> Generator:
+        return Generator(rbm, crbm, np.repeat(start_past, runs, axis=0), gibbs_iterations=gibbs_iterations,
+                         precision=precision)
+
+    def stream(runs: int, frames: int, precision: str) -> None:
+        generator = engine(runs, precision)
+        with threadpool_limits(generator.blas_threads, "blas") if generator.blas_threads else nullcontext():
+            for _ in range(frames):
+                generator.step()
+
+    # 4. The matmul bound of one batched frame, in float64 (the floor the targets name) and
+    # float32: 200 products of (100, 450) x (450, 150), on BLAS's default threads and on one.
+    n_products = 200
+
+    def products(precision: str, threads: int | None):
+        a = np.random.default_rng(seed).random((100, 3 * n_hidden)).astype(precision)
+        b = crbm.autoregressive_.reshape(3 * n_hidden, n_hidden).astype(precision)
+        out = np.empty((100, n_hidden), precision)
+
+        def work():
+            with threadpool_limits(threads, "blas") if threads else nullcontext():
+                for _ in range(n_products):
+                    np.dot(a, b, out=out)
+
+        return work
+
+    timed = []  # (key, work, units of work: frames or products)
     for precision in precisions:
         tag = _tag(precision, precisions)
-        for suffix, runs, frames in (("single", 1, generate_frames_single), ("batch100", 100, generate_frames_batch)):
-            say(f"generation: R = {runs}, {frames} frames, gibbs_iterations = {gibbs_iterations}, "
-                f"{precision}, x{repeats}")
-
-            def engine():
-                return Generator(rbm, crbm, np.repeat(start_past, runs, axis=0), gibbs_iterations=gibbs_iterations,
-                                 precision=precision)
-
-            def stream():
-                generator = engine()
-                with threadpool_limits(generator.blas_threads, "blas") if generator.blas_threads else nullcontext():
-                    for _ in range(frames):
-                        generator.step()
-
-            streams, whole = f"generate_frames_per_s_{suffix}{tag}", f"run_frames_per_s_{suffix}{tag}"
-            result[streams] = runs * frames / _best_time(stream, repeats)
-            result[whole] = runs * frames / _best_time(lambda: engine().run(frames), repeats)
-            say(f"  streams {result[streams]:.0f} frames/s, run {result[whole]:.0f} frames/s")
-
-    # 4. The matmul bound of one batched frame, in float64 (the floor the targets name) and float32.
+        for suffix, runs, frames in shapes:
+            timed.append((f"generate_frames_per_s_{suffix}{tag}",
+                          lambda runs=runs, frames=frames, precision=precision: stream(runs, frames, precision),
+                          runs * frames))
+            timed.append((f"run_frames_per_s_{suffix}{tag}",
+                          lambda runs=runs, frames=frames, precision=precision: engine(runs, precision).run(frames),
+                          runs * frames))
+    for precision in ("float64", "float32"):
+        tag = "" if precision == "float64" else f"_{precision}"
+        timed.append((f"matmul_products_per_s_batch100_blas_default{tag}", products(precision, None), n_products))
+        timed.append((f"matmul_products_per_s_batch100_blas_1thread{tag}", products(precision, 1), n_products))
+    # Each repeat times every item once, so that a slow stretch of a shared host spreads
+    # over all of them (the generator and its floor alike) rather than sinking one figure.
+    best: dict[str, float] = {}
+    for _ in range(repeats):
+        for key, work, _units in timed:
+            best[key] = min(best.get(key, np.inf), _best_time(work, 1))
+    for key, _work, units in timed:
+        result[key] = units / best[key]
     floors = {}
-    for floor_precision in ("float64", "float32"):
-        a = np.random.default_rng(seed).random((100, 3 * n_hidden)).astype(floor_precision)
-        b = crbm.autoregressive_.reshape(3 * n_hidden, n_hidden).astype(floor_precision)
-        out = np.empty((100, n_hidden), floor_precision)
-        n_products = 200
-
-        def products():
-            for _ in range(n_products):
-                np.dot(a, b, out=out)
-
-        per_s_default = n_products / _best_time(products, repeats)
-        with threadpool_limits(1, "blas"):
-            per_s_single = n_products / _best_time(products, repeats)
-        per_s = max(per_s_default, per_s_single)  # the machine's best
-        tag = "" if floor_precision == "float64" else f"_{floor_precision}"
-        result[f"matmul_products_per_s_batch100_blas_default{tag}"] = per_s_default
-        result[f"matmul_products_per_s_batch100_blas_1thread{tag}"] = per_s_single
+    for precision in ("float64", "float32"):
+        tag = "" if precision == "float64" else f"_{precision}"
+        per_s = max(result[f"matmul_products_per_s_batch100_blas_default{tag}"],
+                    result[f"matmul_products_per_s_batch100_blas_1thread{tag}"])  # the machine's best
         result[f"matmul_products_per_s_batch100{tag}"] = per_s
-        result[f"gemm_floor{tag}_frames_per_s"] = floors[floor_precision] = 100 * per_s
-        say(f"  {floor_precision} GEMM floor {floors[floor_precision]:.0f} frames/s")
+        result[f"gemm_floor{tag}_frames_per_s"] = floors[precision] = 100 * per_s
     for precision in precisions:
         tag = _tag(precision, precisions)
         batch = result[f"generate_frames_per_s_batch100{tag}"]
         result[f"batch100{tag}_fraction_of_gemm_floor"] = batch / floors["float64"]
         result[f"batch100{tag}_fraction_of_own_precision_gemm_floor"] = batch / floors[precision]
-        say(f"  {precision} batch100 reaches {batch / floors['float64']:.1%} of the float64 floor, "
-            f"{batch / floors[precision]:.1%} of its own precision's (with {gibbs_iterations} Gibbs iterations a frame)")
+        say(f"  {precision}: streams {result[f'generate_frames_per_s_single{tag}']:.0f} / {batch:.0f} frames/s "
+            f"(R = 1 / 100; run {result[f'run_frames_per_s_single{tag}']:.0f} / "
+            f"{result[f'run_frames_per_s_batch100{tag}']:.0f}); R = 100 at {batch / floors['float64']:.1%} of the "
+            f"float64 GEMM floor ({floors['float64']:.0f} frames/s), {batch / floors[precision]:.1%} of its own "
+            f"precision's (with {gibbs_iterations} Gibbs iterations a frame)")
     return result
 
 
@@ -248,7 +269,7 @@ def _benchmark_seconds(path: Path) -> float:
     return float(row.split("\t")[header.split("\t").index("s")])
 
 
-def main(json_output: bool = False, walk=None, repeats: int = 3, stream=None, gibbs_iterations: int = 1,
+def main(json_output: bool = False, walk=None, repeats: int = 5, stream=None, gibbs_iterations: int = 1,
          dag: tuple[str | Path, Sequence[str | Path]] | None = None, precision: str = "float64") -> dict:
     """Print progress lines, then the results (one JSON object, last, if ``json_output``).
 

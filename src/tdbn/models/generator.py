@@ -11,10 +11,10 @@ The model-specific part is a small interface, which the TDBN's
 (order, S, S) and ``weights_`` (S, K) for the shapes, ``dynamic_bias(past)``,
 ``visible_probability(h, dyn)`` (the state's conditional mean given the top layer and
 the past), ``top_probability(v, past=)``, ``sample_visible_(mean, rng, scratch)`` and
-``_frame_kernels()`` (the same three conditionals, unchecked, as the Generator calls
-them every frame: :class:`~tdbn.models.conditionals.CRBMFrameKernels` for the TDBN);
-decoding a state to angles is the RBM's ``decode`` (TDBN) or none (``rbm=None``: the
-visible CRBM's state is the angles).
+``_frame_kernels(dtype)`` (the same three conditionals, unchecked, in the Generator's
+precision, as it calls them every frame: :class:`~tdbn.models.conditionals.CRBMFrameKernels`
+for the TDBN); decoding a state to angles is the RBM's ``_decode_kernel(dtype)`` (TDBN)
+or none (``rbm=None``: the visible CRBM's state is the angles).
 """
 
 from __future__ import annotations

@@ -45,3 +45,13 @@ rule all:
         expand("results/{experiment}/sweeps/control_units.csv", experiment=SWEPT),
         fill_in_outputs(),
     default_target: True
+
+
+# Snakemake's rate-limit timers left at the end would keep it from exiting for up to 10 s
+# (profiles/default; see cancel_scheduler_timers in workflow/rules/common.smk).
+onsuccess:
+    cancel_scheduler_timers()
+
+
+onerror:
+    cancel_scheduler_timers()

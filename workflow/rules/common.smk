@@ -165,3 +165,19 @@ def figure_outputs():
         for experiment in EXPERIMENTS
         for figure in figure_names(SECTIONS[experiment]["scenarios"])
     ]
+
+
+def cancel_scheduler_timers():
+    """Cancel the scheduler's pending re-evaluation timers, so that Snakemake exits at once.
+
+    Snakemake (9.27) re-runs its scheduler from a rate-limit timer that every pass starts
+    anew, so the passes multiply with the jobs finished (5,357 passes and about 12 CPU-s of
+    its own for the 135 jobs of the default DAG here; snakemake/snakemake#3744).
+    profiles/default spaces the timers 10 s apart at the default job rate (1000 per 10 s
+    for 100 per 1 s); Snakemake would wait for the last of them to fire before exiting.
+    """
+    import threading
+
+    for thread in threading.enumerate():
+        if isinstance(thread, threading.Timer):
+            thread.cancel()

@@ -321,6 +321,25 @@ def _generated_files(tmp_path, skeleton, walk_amc, runs=2, frames=40):
     return data, gen, generated_angles
 
 
+def test_recorded_root_pose_is_the_clips_pose_so_exports_need_no_cmu_files(tmp_path, cmu_root):
+    """The pipeline's animate and export stages take the held root that preprocess recorded in
+    data.h5: bit for bit the pose of the experiment's training frames, so the files they write
+    are those the clips themselves would give."""
+    import yaml
+
+    from tdbn.experiments import stages
+    from tdbn.experiments.config import experiment_section
+    from tdbn.models.trained import recorded_root_pose
+
+    config = yaml.safe_load((Path(__file__).resolve().parents[1] / "config.yaml").read_text())
+    section = experiment_section(config, "walk_run")
+    stages.preprocess(section, cmu_root, tmp_path / "data.h5")
+    data = read_artifact(tmp_path / "data.h5", "data")
+    recorded = recorded_root_pose(data)
+    from_clips = root_pose_from_clips(cmu_root, section["clips"], fps=section["fps"])
+    assert (recorded.height, recorded.rotation) == (from_clips.height, from_clips.rotation)
+
+
 def test_cli_converts_asf_amc_to_bvh(tmp_path, subject2_asf, walk_amc, skeleton):
     out = tmp_path / "walk.bvh"
     assert _run(["export", str(subject2_asf), str(walk_amc), "--bvh", str(out)]) == 0

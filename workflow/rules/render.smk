@@ -14,10 +14,9 @@ rule animate:
             subcategory="{experiment}",
         ),
     params:
-        # the section's clips and fps (the root pose): data.h5's settings; the motion is the input
+        # the held root is the one data.h5 records (its root_pose, from the exact training
+        # frames), so the stage reads no CMU file: it reruns on data.h5's settings
         settings=settings_of("data.h5"),
-        section=stage_section_json,
-        root=CMU_ROOT,
     priority: 2
     log:
         "results/logs/{experiment}/animate_{scenario}.log",
@@ -27,7 +26,7 @@ rule animate:
         "../envs/tdbn.yaml"
     shell:
         "python -m tdbn animate --generated {input.generated:q} --data {input.data:q} --asf {input.asf:q} "
-        "--section {params.section:q} --root {params.root:q} --output {output:q} > {log:q} 2>&1"
+        "--output {output:q} > {log:q} 2>&1"
 
 
 rule export_motion:
@@ -40,10 +39,9 @@ rule export_motion:
         asf="results/{experiment}/export/{scenario}.asf",
         bvh="results/{experiment}/export/{scenario}.bvh",
     params:
-        # the section's clips and fps (the root pose): data.h5's settings; the motion is the input
+        # the held root is the one data.h5 records (its root_pose, from the exact training
+        # frames), so the stage reads no CMU file: it reruns on data.h5's settings
         settings=settings_of("data.h5"),
-        section=stage_section_json,
-        root=CMU_ROOT,
     log:
         "results/logs/{experiment}/export_{scenario}.log",
     benchmark:
@@ -52,5 +50,4 @@ rule export_motion:
         "../envs/tdbn.yaml"
     shell:
         "python -m tdbn export --generated {input.generated:q} --data {input.data:q} --asf {input.asf:q} "
-        "--section {params.section:q} --root {params.root:q} --amc {output.amc:q} --bvh {output.bvh:q} "
-        "> {log:q} 2>&1"
+        "--amc {output.amc:q} --bvh {output.bvh:q} > {log:q} 2>&1"

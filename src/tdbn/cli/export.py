@@ -16,11 +16,12 @@ returns the exit status. Errors the user can act on are raised typed
 Generated motion is placed by :func:`tdbn.motion.root.place_root`: the root's own learned
 motion integrated (``root: velocity``), or else held and put on the ground frame by frame
 (the lowest foot joint at y = 0). ROOT says how the held root is tilted (see
-:mod:`tdbn.motion.export`): ``--section JSON --root CMU_ROOT`` (the pipeline's way: the
-mean pelvis tilt of the experiment's exact training frames), or ``--root-height H
-[--root-rotation RX RY RZ]`` (held at that height, off the ground contact), or neither:
-the held root ``data.h5`` records (attribute ``root_pose``, the same as the pipeline's
-way), else the AMC files recorded as its inputs. Without ``--asf`` the skeleton is the
+:mod:`tdbn.motion.export`): ``--section JSON --root CMU_ROOT`` (the mean pelvis tilt of
+the experiment's exact training frames, from its CMU files), or ``--root-height H
+[--root-rotation RX RY RZ]`` (held at that height, off the ground contact), or neither
+(the pipeline's way): the held root ``data.h5`` records (attribute ``root_pose``, which
+the preprocess stage computed over those same frames: the same pose, bit for bit), else
+the AMC files recorded as its inputs. Without ``--asf`` the skeleton is the
 copy ``data.h5`` names (``results/<experiment>/skeleton.asf``).
 """
 

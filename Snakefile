@@ -47,8 +47,12 @@ rule all:
     default_target: True
 
 
-# Snakemake's rate-limit timers left at the end would keep it from exiting for up to 10 s
-# (profiles/default; see cancel_scheduler_timers in workflow/rules/common.smk).
+# Snakemake's scheduler re-runs itself from rate-limit timers: spaced 10 s apart at the start,
+# cancelled at the end (space_scheduler_timers in workflow/rules/common.smk says why).
+onstart:
+    space_scheduler_timers(workflow.scheduling_settings)
+
+
 onsuccess:
     cancel_scheduler_timers()
 

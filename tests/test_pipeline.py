@@ -295,6 +295,22 @@ def test_stage_killed_while_writing_leaves_nothing_and_is_remade(cmu_root, tmp_p
     assert artifacts.read_artifact(target, "generated")
 
 
+@pytest.mark.parametrize(("given", "expected"), [((), "1000 jobs per 10 s"),
+                                               (("--max-jobs-per-timespan", "5/1s"), "50 jobs per 10 s"),
+                                               (("--max-jobs-per-timespan", "30/1m"), None)])
+def test_scheduler_timer_is_spaced_at_the_same_job_rate(cmu_root, tmp_path, given, expected):
+    """The Snakefile stretches Snakemake's rate-limit window to 10 s at the rate asked for (its
+    timers otherwise multiply, snakemake/snakemake#3744); a window already longer stays."""
+    command = [sys.executable, "-m", "snakemake", "results/walk/data.h5", "-s", str(REPO / "Snakefile"),
+               "-d", str(tmp_path), "--cores", "1", "--verbose", *given,
+               "--configfile", str(REPO / "config.yaml"), str(SMOKE)]
+    result = subprocess.run(command, env=snakemake_env(cmu_root), capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    lines = [line for line in (result.stderr + result.stdout).splitlines() if "scheduler rate-limit window" in line]
+    assert lines == ([] if expected is None else [f"scheduler rate-limit window: {expected}"])
+    assert (tmp_path / "results/walk/data.h5").is_file()
+
+
 def test_diverging_training_names_experiment_and_epoch(cmu_root, tmp_path):
     overlay = tmp_path / "diverge.yaml"
     overlay.write_text("experiments:\n  walk:\n    rbm: {learning_rate: 1.0e+6}\n")

@@ -86,18 +86,6 @@ def test_profiles_ask_for_the_same_resources():
         assert local[key] == slurm[key], f"profiles/local and profiles/slurm differ in {key}"
 
 
-def test_workflow_profile_keeps_snakemakes_job_rate():
-    """profiles/default (loaded by every run) only spaces the scheduler's rate-limit timer: the
-    rate stays Snakemake's default of 100 jobs a second, here and on a cluster."""
-    from snakemake.settings.types import MaxJobsPerTimespan
-
-    profile = yaml.safe_load((REPO / "profiles" / "default" / "config.yaml").read_text())
-    assert set(profile) == {"max-jobs-per-timespan"}
-    limit = MaxJobsPerTimespan.parse_choice(profile["max-jobs-per-timespan"])
-    assert limit.max_jobs / limit.timespan == 100
-    assert limit.timespan == 10
-
-
 def test_smoke_dag_through_slurm_equals_the_local_run(cluster, cmu_root, tmp_path):
     local, on_cluster = tmp_path / "local", tmp_path / "slurm"
     started = time.monotonic()

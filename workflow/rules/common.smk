@@ -167,17 +167,39 @@ def figure_outputs():
     ]
 
 
-def cancel_scheduler_timers():
-    """Cancel the scheduler's pending re-evaluation timers, so that Snakemake exits at once.
 
-    Snakemake (9.27) re-runs its scheduler from a rate-limit timer that every pass starts
-    anew, so the passes multiply with the jobs finished (5,357 passes and about 12 CPU-s of
-    its own for the 135 jobs of the default DAG here; snakemake/snakemake#3744).
-    profiles/default spaces the timers 10 s apart at the default job rate (1000 per 10 s
-    for 100 per 1 s); Snakemake would wait for the last of them to fire before exiting.
+# Snakemake (9.27) re-runs its scheduler from a rate-limit timer that every pass starts anew,
+# so the passes multiply with the jobs finished: 5,357 passes and 10-11 CPU-s of its own for
+# the 135 jobs of the default DAG here, 29 CPU-s for a 239-job study (snakemake/snakemake#3744).
+# The timer fires every `timespan` seconds; spacing it SCHEDULER_TIMER_SECONDS apart at the
+# same rate (100 jobs per 1 s becomes 1000 per 10 s) cuts those to 5.5 and 10 CPU-s. Done
+# from the Snakefile's onstart rather than in a workflow profile, which Snakemake announces on
+# stderr at every run (and an error is one line). The timers still pending at the end are
+# cancelled by its onsuccess/onerror, or Snakemake would wait for them before exiting.
+SCHEDULER_TIMER_SECONDS = 10
+
+
+def space_scheduler_timers(scheduling_settings, seconds=SCHEDULER_TIMER_SECONDS):
+    """Stretch Snakemake's job-rate window to ``seconds`` at the same jobs per second.
+
+    Called at ``onstart``, once the scheduler exists: its rate limiter reads this very
+    window object at every pass.
     """
+    from snakemake.logging import logger
+
+    limit = getattr(scheduling_settings, "max_jobs_per_timespan", None)
+    if limit is None or not 0 < getattr(limit, "timespan", seconds) < seconds:
+        return
+    limit.max_jobs = max(1, round(limit.max_jobs * seconds / limit.timespan))
+    limit.timespan = seconds
+    logger.debug(f"scheduler rate-limit window: {limit.max_jobs} jobs per {limit.timespan} s")
+
+
+def cancel_scheduler_timers():
+    """Cancel the scheduler's pending rate-limit timers, so that Snakemake exits at once."""
     import threading
 
     for thread in threading.enumerate():
         if isinstance(thread, threading.Timer):
             thread.cancel()
+

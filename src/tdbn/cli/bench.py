@@ -29,10 +29,10 @@ Measures, on the walk training data (``T`` frames of 56 normalised joint angles)
   ``encode``) as their ``benchmark:`` files record it.
 
 Timings are best-of-``repeats`` wall-clock times (``time.perf_counter``), except the
-DAG's, which runs once; the generation's repeats take turns across precisions and
-shapes (each lasts tens of milliseconds, shorter than the host's slow stretches); on a shared machine they move with its load, which
-``load_average_1min_at_start`` records (``os.getloadavg``; above ``cpu_count`` the
-processes wait for a core).
+DAG's, which runs once. The generation's and the floors' repeats take turns (each lasts
+tens of milliseconds, shorter than a shared host's slow stretches). On a shared machine
+the timings move with its load, which ``load_average_1min_at_start`` records
+(``os.getloadavg``; above ``cpu_count`` the processes wait for a core).
 """
 
 from __future__ import annotations

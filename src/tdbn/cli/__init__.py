@@ -134,11 +134,12 @@ def _run_bench(args: argparse.Namespace) -> int:
     from tdbn.cli import bench
 
     from tdbn.experiments.config import load_config
+    from tdbn.models.generator import precision_of
 
     config = load_config(args.config)
     generate = config["defaults"]["generate"]
     bench.main(json_output=args.json, repeats=args.repeats, gibbs_iterations=generate["gibbs_iterations"],
-               precision=generate.get("precision", "float64"),
+               precision=precision_of(generate),
                walk=lambda: bench.load_walk(config), dag=None if args.no_dag else (args.snakefile, [args.config]))
     return 0
 

@@ -81,6 +81,10 @@ def load_walk(config: dict | None = None, data_h5: str | Path | None = "results/
     return data.normalized, data.part
 
 
+# The GEMM floors: float64 first (the floor the targets name, plain keys), then float32.
+FLOOR_PRECISIONS = ("float64", "float32")
+
+
 def _tag(precision: str, precisions: Sequence[str]) -> str:
     """Key suffix of a precision: none for the first (the pipeline's), ``_<precision>`` for the others."""
     return "" if precision == precisions[0] else f"_{precision}"
@@ -200,8 +204,8 @@ def run_benchmark(
             timed.append((f"run_frames_per_s_{suffix}{tag}",
                           lambda runs=runs, frames=frames, precision=precision: engine(runs, precision).run(frames),
                           runs * frames))
-    for precision in ("float64", "float32"):
-        tag = "" if precision == "float64" else f"_{precision}"
+    for precision in FLOOR_PRECISIONS:
+        tag = _tag(precision, FLOOR_PRECISIONS)
         timed.append((f"matmul_products_per_s_batch100_blas_default{tag}", products(precision, None), n_products))
         timed.append((f"matmul_products_per_s_batch100_blas_1thread{tag}", products(precision, 1), n_products))
     # Each repeat times every item once, so that a slow stretch of a shared host spreads
@@ -213,8 +217,8 @@ def run_benchmark(
     for key, _work, units in timed:
         result[key] = units / best[key]
     floors = {}
-    for precision in ("float64", "float32"):
-        tag = "" if precision == "float64" else f"_{precision}"
+    for precision in FLOOR_PRECISIONS:
+        tag = _tag(precision, FLOOR_PRECISIONS)
         per_s = max(result[f"matmul_products_per_s_batch100_blas_default{tag}"],
                     result[f"matmul_products_per_s_batch100_blas_1thread{tag}"])  # the machine's best
         result[f"matmul_products_per_s_batch100{tag}"] = per_s

@@ -25,7 +25,7 @@ from tdbn.errors import TrainingDivergedError
 from tdbn.experiments.config import MIN_TRAINING_WINDOWS, check_section, setting_error
 from tdbn.motion.dataset import PARTS, DatasetError, build_dataset
 from tdbn.files import atomic_directory, atomic_output
-from tdbn.models.generator import Generator
+from tdbn.models.generator import Generator, precision_of
 from tdbn.models.trained import load_model, load_rbm
 from tdbn.experiments.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed
 from tdbn.experiments.studies import stage_keys
@@ -241,7 +241,7 @@ def generate(section: dict[str, Any], scenario: str, data_path: str | Path, rbm_
     def engine() -> Generator:
         return Generator(rbm, crbm, past, mode=compiled.mode,
                          gibbs_iterations=section["generate"]["gibbs_iterations"], random_state=rng_run,
-                         precision=section["generate"].get("precision", "float64"))
+                         precision=precision_of(section["generate"]))
 
     extra: dict[str, Any] = {}
     attrs: dict[str, Any] = {} if period_frames is None else {"phase_period_frames": period_frames}

@@ -39,6 +39,11 @@ BATCH_THREADS_FROM = 32
 RING_SLACK = 512
 
 
+def precision_of(generate_settings) -> str:
+    """A config's ``generate.precision`` (absent: float64), as the scenarios, the player and the bench read it."""
+    return generate_settings.get("precision", PRECISIONS[0])
+
+
 def past_hidden_runs(past_hidden) -> int:
     """R of a (R, order, H) or (order, H) array of past states."""
     shape = np.shape(past_hidden)

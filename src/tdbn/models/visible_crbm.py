@@ -94,35 +94,26 @@ class VisibleCRBM(BaseEstimator):
         flat = self._past_flat(past)
         if out is None:
             out = np.empty(flat.shape[:-1] + self.visible_bias_.shape)
-        return self._dynamic_bias(flat, out)
+        return self._frame_kernels().dynamic_bias(flat, out)
 
     def visible_probability(self, hidden, dynamic_bias, out=None):
         """The mean of ``p(v | h, past)``: ``a* + h @ W^T``, shape (R, D)."""
         hidden = np.asarray(hidden, dtype=np.float64)
         if out is None:
             out = np.empty(hidden.shape[:-1] + self.visible_bias_.shape)
-        return self._visible_probability(hidden, dynamic_bias, out)
+        return self._frame_kernels().visible_probability(hidden, dynamic_bias, out)
 
     def top_probability(self, visible, out=None, past=None):
         """``p(h = 1 | v, past) = sigmoid(c* + v @ W)``, shape (R, K)."""
         visible = np.asarray(visible, dtype=np.float64)
         if out is None:
             out = np.empty(visible.shape[:-1] + self.hidden_bias_.shape)
-        return self._top_probability(visible, out, None if past is None else self._past_flat(past))
+        return self._frame_kernels().top_probability(visible, out, None if past is None else self._past_flat(past))
 
     # The unchecked per-frame kernels of the three methods above (the Generator's fast path).
     def _frame_kernels(self, dtype=np.float64) -> VisibleCRBMFrameKernels:
         """The Generator's per-frame kernels: this model's own (its visibles are Gaussian), in ``dtype``."""
         return VisibleCRBMFrameKernels(self, dtype)
-
-    def _dynamic_bias(self, past_flat, out):
-        return self._frame_kernels().dynamic_bias(past_flat, out)
-
-    def _visible_probability(self, hidden, dynamic_bias, out):
-        return self._frame_kernels().visible_probability(hidden, dynamic_bias, out)
-
-    def _top_probability(self, visible, out, past_flat):
-        return self._frame_kernels().top_probability(visible, out, past_flat)
 
     def sample_visible_(self, mean, rng, scratch):
         """A sample of ``N(mean, I)`` written over ``mean`` (``scratch`` a buffer of its shape)."""

@@ -199,6 +199,7 @@ class PlayerModel:
         from tdbn.experiments.config import config_sha256
         from tdbn.experiments.scenarios import onset_frames
         from tdbn.experiments.studies import stage_keys
+        from tdbn.models.generator import precision_of
         from tdbn.models.trained import load_experiment
 
         _, section = load_section(experiment, config_files)
@@ -233,7 +234,7 @@ class PlayerModel:
             gibbs_iterations=int(section["generate"]["gibbs_iterations"]),
             seed=int(section["seed"] if seed is None else seed), warnings=warnings,
             onset_frames=onset_frames({**section, "fps": fps}),
-            precision=section["generate"].get("precision", "float64"),
+            precision=precision_of(section["generate"]),
         )
         model._prepare_drawing(data["angles"])
         return model

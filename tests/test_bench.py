@@ -22,15 +22,22 @@ def walk_data(cmu_root):
 
 def test_bench_prints_one_json_object_last(walk_data):
     stream = io.StringIO()
-    result = bench.main(json_output=True, walk=walk_data, repeats=1, stream=stream, precision="float32")
+    result = bench.main(json_output=True, walk=walk_data, repeats=1, stream=stream, precision="float32",
+                        training_precision="float32")
     last = json.loads(stream.getvalue().strip().splitlines()[-1])
     assert last == json.loads(json.dumps(result))
-    for key in ("train_walk_s", "rbm_epochs_per_s", "sklearn_rbm_epochs_per_s", "generate_frames_per_s_single",
+    for key in ("train_walk_s", "train_walk_s_float64", "rbm_epochs_per_s", "rbm_epochs_per_s_float64",
+                "sklearn_rbm_epochs_per_s", "sklearn_rbm_epochs_per_s_float32_input", "rbm_speedup_vs_sklearn",
+                "rbm_speedup_vs_sklearn_float64", "rbm_speedup_vs_sklearn_same_precision", "generate_frames_per_s_single",
                 "generate_frames_per_s_batch100", "gemm_floor_frames_per_s", "gemm_floor_float32_frames_per_s",
                 "batch100_fraction_of_gemm_floor", "batch100_fraction_of_own_precision_gemm_floor",
                 # the precision the pipeline does not use, beside it
                 "generate_frames_per_s_single_float64", "batch100_float64_fraction_of_gemm_floor"):
         assert last[key] > 0, key
+    # the RBM's speed-ups: against scikit-learn on float64 input (the target's), and in the same precision
+    assert last["rbm_speedup_vs_sklearn"] == pytest.approx(last["rbm_epochs_per_s"] / last["sklearn_rbm_epochs_per_s"])
+    assert last["rbm_speedup_vs_sklearn_same_precision"] == pytest.approx(
+        last["rbm_epochs_per_s"] / last["sklearn_rbm_epochs_per_s_float32_input"])
     # the batch's fraction of its own precision's floor is the batch over that floor
     assert last["batch100_fraction_of_own_precision_gemm_floor"] == pytest.approx(
         last["generate_frames_per_s_batch100"] / last["gemm_floor_float32_frames_per_s"])

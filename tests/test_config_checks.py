@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import config_fuzz
@@ -184,6 +185,25 @@ def test_few_training_windows_warn_in_the_log(config, cmu_root, tmp_path, capsys
     capsys.readouterr()
     _tiny(_section(config, "walk"), cmu_root, tmp_path / "full")
     assert "warning" not in capsys.readouterr().err  # 112 windows
+
+
+def test_training_stages_train_in_the_configured_precision(config, cmu_root, tmp_path):
+    """rbm.precision / crbm.precision reach the trainings: float64 artefacts either way,
+    float32's a rounding away from float64's (the same draws), and keyed apart."""
+    import h5py
+
+    models = {}
+    for precision in ("float64", "float32"):
+        section = _section(config, "walk", **{"rbm.precision": precision, "crbm.precision": precision})
+        _tiny(section, cmu_root, tmp_path / precision)
+        for name in ("rbm", "crbm"):
+            with h5py.File(tmp_path / precision / f"{name}.h5") as f:
+                models[precision, name] = (np.asarray(f["weights"]), f.attrs["settings_sha256"])
+    for name in ("rbm", "crbm"):
+        (double, double_key), (single, single_key) = models["float64", name], models["float32", name]
+        assert double.dtype == single.dtype == np.float64, name
+        assert 0 < np.abs(double - single).max() < 1e-5, name
+        assert double_key != single_key, name
 
 
 def test_replay_without_any_period_names_its_delay(cmu_root, tmp_path):

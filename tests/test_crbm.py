@@ -317,6 +317,26 @@ def test_history_noise_perturbs_the_past_in_fit_only():
         ConditionalRBM(**kwargs, history_noise=-0.1).fit(V, seq)
 
 
+@pytest.mark.parametrize("clamped", [False, True])
+@pytest.mark.parametrize("history_noise", [0.0, 0.3])
+def test_float32_training_is_the_float64_training_rounded(clamped, history_noise):
+    """Single precision on the same random stream (uniforms and history noise drawn in
+    float64): the models differ by rounding only, the attributes are float64."""
+    a, b = _two_clips()
+    V, seq = np.concatenate([a, b]), np.repeat([0, 1], len(a))
+    control = np.repeat(np.eye(3)[[0, 1]], len(a), axis=0) if clamped else None
+    kwargs = dict(n_hidden=3, order=2, n_epochs=10, random_state=4, learning_rate=1e-2, history_noise=history_noise)
+    double = ConditionalRBM(**kwargs).fit(V, seq, control)
+    single = ConditionalRBM(**kwargs, precision="float32").fit(V, seq, control)
+    for name in ("autoregressive_", "weights_", "visible_bias_", "hidden_bias_"):
+        assert getattr(single, name).dtype == np.float64, name
+        difference = np.abs(getattr(single, name) - getattr(double, name)).max()
+        assert 0 < difference < 1e-5, (name, difference)
+    np.testing.assert_allclose(single.reconstruction_error_, double.reconstruction_error_, rtol=1e-4)
+    with pytest.raises(ValueError, match="precision must be one of"):
+        ConditionalRBM(**{**kwargs, "precision": "half"}).fit(V, seq, control)
+
+
 def test_frame_kernels_have_the_bits_of_the_conditionals():
     """The Generator's kernels keep the logistic's argument halved (exact in binary
     floating point): their probabilities are those of the public methods, bit for bit."""

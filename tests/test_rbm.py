@@ -237,6 +237,35 @@ def test_get_params_clone_and_from_arrays_roundtrip():
     np.testing.assert_allclose(again.free_energy(X), _free_energy(X, rbm.weights_, rbm.visible_bias_, rbm.hidden_bias_))
 
 
+def test_float32_training_is_the_float64_training_rounded():
+    """Single precision follows the same random stream: the two fits differ by rounding only.
+
+    At 20 epochs the weights agree to 1e-5 (float32's resolution is 1e-7 a step), while
+    a float32 loop that drew its own float32 uniforms would differ by the samples'
+    order of magnitude (0.01). The fitted attributes are float64 either way, the
+    structure (the mask's zeros) exact.
+    """
+    X = _toy_data()
+    mask = np.ones((6, 8), bool)
+    mask[:3, 4:] = mask[3:, :4] = False
+    kwargs = dict(n_hidden=8, n_epochs=20, learning_rate=5e-3, mask=mask, random_state=3)
+    double = GaussianBernoulliRBM(**kwargs).fit(X)
+    single = GaussianBernoulliRBM(precision="float32", **kwargs).fit(X)
+    for name in ("weights_", "visible_bias_", "hidden_bias_"):
+        assert getattr(single, name).dtype == np.float64, name
+        difference = np.abs(getattr(single, name) - getattr(double, name)).max()
+        assert 0 < difference < 1e-5, (name, difference)  # it ran in float32, on the same draws
+    assert np.all(single.weights_[~mask] == 0.0)
+    np.testing.assert_allclose(single.reconstruction_error_, double.reconstruction_error_, rtol=1e-4)
+    again = GaussianBernoulliRBM(precision="float32", **kwargs).fit(X)
+    assert np.array_equal(single.weights_, again.weights_)  # and it is as reproducible
+
+
+def test_rejects_an_unknown_precision():
+    with pytest.raises(ValueError, match=re.escape("precision must be one of ('float64', 'float32'), got 'float16'")):
+        GaussianBernoulliRBM(n_hidden=3, precision="float16").fit(_toy_data())
+
+
 def test_rejects_bad_input():
     with pytest.raises(ValueError):
         GaussianBernoulliRBM(n_hidden=3, mask=np.ones((2, 3), bool)).fit(_toy_data())

@@ -41,8 +41,9 @@ def array_api(monkeypatch):
     monkeypatch.setenv("SCIPY_ARRAY_API", "1")
 
 
-def test_rbm_passes_every_sklearn_check(array_api):
-    results = _run(GaussianBernoulliRBM(n_hidden=4, n_epochs=3, random_state=0))
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_rbm_passes_every_sklearn_check(array_api, precision):
+    results = _run(GaussianBernoulliRBM(n_hidden=4, n_epochs=3, random_state=0, precision=precision))
     assert _failures(results) == {}
     assert [r["check_name"] for r in results if r["status"] != "passed"] == []
     assert len(results) == 47
@@ -52,8 +53,9 @@ def test_rbm_passes_every_sklearn_check(array_api):
 # sklearn's check data is not normalised (values up to ~10), on which the default rate
 # of 1e-3 diverges within an epoch (and says so), so its checks run at 1e-4.
 @pytest.mark.parametrize("model", [ConditionalRBM(n_hidden=3, order=1, n_epochs=3, random_state=0),
+                                   ConditionalRBM(n_hidden=3, order=1, n_epochs=3, random_state=0, precision="float32"),
                                    VisibleCRBM(n_hidden=3, order=1, n_epochs=3, random_state=0, learning_rate=1e-4)],
-                         ids=["ConditionalRBM", "VisibleCRBM"])
+                         ids=["ConditionalRBM", "ConditionalRBM-float32", "VisibleCRBM"])
 def test_crbm_passes_every_check_that_applies(array_api, model):
     """The TDBN's CRBM and the visible CRBM baseline validate their input the same way."""
     results = _run(model, CRBM_Y_AS_CLIP_LABELS)

@@ -134,12 +134,13 @@ def _run_bench(args: argparse.Namespace) -> int:
     from tdbn.cli import bench
 
     from tdbn.experiments.config import load_config
-    from tdbn.models.generator import precision_of
+    from tdbn.models.conditionals import precision_of
 
     config = load_config(args.config)
-    generate = config["defaults"]["generate"]
+    defaults = config["defaults"]
+    generate = defaults["generate"]
     bench.main(json_output=args.json, repeats=args.repeats, gibbs_iterations=generate["gibbs_iterations"],
-               precision=precision_of(generate),
+               precision=precision_of(generate), training_precision=precision_of(defaults["rbm"]),
                walk=lambda: bench.load_walk(config), dag=None if args.no_dag else (args.snakefile, [args.config]))
     return 0
 

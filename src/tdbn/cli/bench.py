@@ -3,11 +3,17 @@
 Measures, on the walk training data (``T`` frames of 56 normalised joint angles):
 
 * ``train_walk_s``: the whole walk training, RBM (1000 epochs) + encoding + CRBM
-  (100 epochs), with the default hyperparameters;
+  (100 epochs), with the default hyperparameters, in each of ``training_precisions``
+  (the plain key is the first, the pipeline's ``rbm.precision``; the others carry the
+  suffix ``_<precision>``, as below);
 * ``rbm_epochs_per_s`` against ``sklearn_rbm_epochs_per_s``: our block-sparse
   Gaussian RBM against scikit-learn's ``BernoulliRBM`` at equal shapes (T x 56 ->
   150 hidden), batch size, learning rate and epochs (the data scaled to [0, 1] for
-  scikit-learn), measured alternately in one run, best of ``repeats``;
+  scikit-learn, float64), measured alternately in one run, best of ``repeats``;
+  ``rbm_speedup_vs_sklearn`` their ratio. scikit-learn keeps float32 input in float32:
+  ``sklearn_rbm_epochs_per_s_float32_input`` times it so, and
+  ``rbm_speedup_vs_sklearn_same_precision`` sets our RBM against scikit-learn's in
+  the same precision;
 * ``generate_frames_per_s_single`` / ``generate_frames_per_s_batch100``: frames per
   second of the mean-field :class:`tdbn.models.generator.Generator` (free top layer,
   ``gibbs_iterations`` per frame) with R = 1 and R = 100 streams, stepped a frame at a
@@ -51,6 +57,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from tdbn.models.conditionals import PRECISIONS
 from tdbn.models.crbm import ConditionalRBM
 from tdbn.models.generator import Generator
 from tdbn.models.rbm import GaussianBernoulliRBM, block_mask
@@ -82,7 +89,7 @@ def load_walk(config: dict | None = None, data_h5: str | Path | None = "results/
 
 
 # The GEMM floors: float64 first (the floor the targets name, plain keys), then float32.
-FLOOR_PRECISIONS = ("float64", "float32")
+FLOOR_PRECISIONS = PRECISIONS
 
 
 def _tag(precision: str, precisions: Sequence[str]) -> str:
@@ -110,6 +117,7 @@ def run_benchmark(
     progress: Callable[[str], None] | None = None,
     seed: int = 0,
     precisions: Sequence[str] = ("float64", "float32"),
+    training_precisions: Sequence[str] = ("float64", "float32"),
 ) -> dict:
     """Run every measurement (see the module docstring); returns a flat dict of numbers."""
     say = progress or (lambda message: None)
@@ -121,40 +129,60 @@ def run_benchmark(
     result: dict = {"frames": T, "visible": n_visible, "hidden": n_hidden, "cpu_count": os.cpu_count(),
                     "load_average_1min_at_start": os.getloadavg()[0]}  # wall times stretch with the load
 
-    # 1. The whole walk training.
-    say(f"training the walk model (RBM 1000 epochs + CRBM 100 epochs on {T} frames), x{repeats}")
+    # 1. The whole walk training, in each training precision (taking turns). The models
+    # of the first (the pipeline's) are the ones generation is timed on.
+    say(f"training the walk model (RBM 1000 epochs + CRBM 100 epochs on {T} frames), "
+        f"{' and '.join(training_precisions)}, x{repeats}")
     fitted = {}
 
-    def train():
-        rbm = GaussianBernoulliRBM(mask=mask, n_epochs=1000, random_state=seed).fit(X)
+    def train(precision: str):
+        rbm = GaussianBernoulliRBM(mask=mask, n_epochs=1000, random_state=seed, precision=precision).fit(X)
         hidden = rbm.transform(X)
-        crbm = ConditionalRBM(n_hidden=20, order=3, n_epochs=100, random_state=seed)
+        crbm = ConditionalRBM(n_hidden=20, order=3, n_epochs=100, random_state=seed, precision=precision)
         crbm.fit(hidden, np.zeros(T, dtype=np.int64))
-        fitted.update(rbm=rbm, crbm=crbm, hidden=hidden)
+        if precision == training_precisions[0]:
+            fitted.update(rbm=rbm, crbm=crbm, hidden=hidden)
 
-    result["train_walk_s"] = _best_time(train, repeats)
-    say(f"  train_walk_s = {result['train_walk_s']:.3f}")
+    best: dict[str, float] = {}
+    for _ in range(repeats):
+        for precision in training_precisions:
+            key = f"train_walk_s{_tag(precision, training_precisions)}"
+            best[key] = min(best.get(key, np.inf), _best_time(lambda: train(precision), 1))
+    result.update(best)
+    say("  " + ", ".join(f"{key} = {value:.3f}" for key, value in best.items()))
 
-    # 2. RBM epochs per second, ours against scikit-learn, alternately.
+    # 2. RBM epochs per second, ours (each training precision) against scikit-learn (float64
+    # and float32 input), taking turns.
     from sklearn.neural_network import BernoulliRBM
 
     span = np.ptp(X, axis=0)
     X01 = (X - X.min(axis=0)) / np.where(span > 0, span, 1.0)
-    ours_best = theirs_best = np.inf
+    inputs = {"": X01, "_float32_input": X01.astype(np.float32)}
     say(f"RBM throughput: ours vs sklearn BernoulliRBM, {rbm_epochs} epochs, batch 10, x{repeats}")
+    best = {}
     for _ in range(repeats):
-        ours = GaussianBernoulliRBM(mask=mask, n_epochs=rbm_epochs, random_state=seed)
-        ours_best = min(ours_best, _best_time(lambda: ours.fit(X), 1))
-        theirs = BernoulliRBM(
-            n_components=n_hidden, batch_size=10, learning_rate=1e-3, n_iter=rbm_epochs, random_state=seed
-        )
-        theirs_best = min(theirs_best, _best_time(lambda: theirs.fit(X01), 1))
-    result["rbm_epochs_per_s"] = rbm_epochs / ours_best
-    result["sklearn_rbm_epochs_per_s"] = rbm_epochs / theirs_best
-    result["rbm_speedup_vs_sklearn"] = theirs_best / ours_best
+        for precision in training_precisions:
+            ours = GaussianBernoulliRBM(mask=mask, n_epochs=rbm_epochs, random_state=seed, precision=precision)
+            key = f"rbm{_tag(precision, training_precisions)}"
+            best[key] = min(best.get(key, np.inf), _best_time(lambda: ours.fit(X), 1))
+        for suffix, data in inputs.items():
+            theirs = BernoulliRBM(
+                n_components=n_hidden, batch_size=10, learning_rate=1e-3, n_iter=rbm_epochs, random_state=seed
+            )
+            key = f"sklearn{suffix}"
+            best[key] = min(best.get(key, np.inf), _best_time(lambda: theirs.fit(data), 1))
+    for precision in training_precisions:
+        tag = _tag(precision, training_precisions)
+        result[f"rbm_epochs_per_s{tag}"] = rbm_epochs / best[f"rbm{tag}"]
+        result[f"rbm_speedup_vs_sklearn{tag}"] = best["sklearn"] / best[f"rbm{tag}"]
+    for suffix in inputs:
+        result[f"sklearn_rbm_epochs_per_s{suffix}"] = rbm_epochs / best[f"sklearn{suffix}"]
+    same = "_float32_input" if training_precisions[0] == "float32" else ""
+    result["rbm_speedup_vs_sklearn_same_precision"] = best[f"sklearn{same}"] / best["rbm"]
     say(
-        f"  ours {result['rbm_epochs_per_s']:.0f} epochs/s, sklearn "
-        f"{result['sklearn_rbm_epochs_per_s']:.0f} epochs/s ({result['rbm_speedup_vs_sklearn']:.2f}x)"
+        f"  ours {result['rbm_epochs_per_s']:.0f} epochs/s ({training_precisions[0]}), sklearn "
+        f"{result['sklearn_rbm_epochs_per_s']:.0f} epochs/s: {result['rbm_speedup_vs_sklearn']:.2f}x; against "
+        f"sklearn in {training_precisions[0]}: {result['rbm_speedup_vs_sklearn_same_precision']:.2f}x"
     )
 
     # 3. Generation, R = 1 and R = 100, mean field, free top layer. "Streams": frames
@@ -274,14 +302,16 @@ def _benchmark_seconds(path: Path) -> float:
 
 
 def main(json_output: bool = False, walk=None, repeats: int = 5, stream=None, gibbs_iterations: int = 1,
-         dag: tuple[str | Path, Sequence[str | Path]] | None = None, precision: str = "float64") -> dict:
+         dag: tuple[str | Path, Sequence[str | Path]] | None = None, precision: str = "float64",
+         training_precision: str = "float64") -> dict:
     """Print progress lines, then the results (one JSON object, last, if ``json_output``).
 
     ``walk`` is ``(normalized (T, 56), part (56,))``, a callable returning it, or
     ``None`` for :func:`load_walk`. ``dag`` is ``(Snakefile, config files)`` of a DAG
     to time with :func:`run_dag`, or ``None`` to skip it. ``precision`` is the generator's
-    (the config's ``generate.precision``): its figures have the plain keys, the other
-    precision's the suffix ``_<precision>``.
+    (the config's ``generate.precision``) and ``training_precision`` the trainings' (its
+    ``rbm.precision``): their figures have the plain keys, the other precision's the
+    suffix ``_<precision>``.
     """
     stream = stream or sys.stdout
 
@@ -294,9 +324,11 @@ def main(json_output: bool = False, walk=None, repeats: int = 5, stream=None, gi
         say("loading the walk data")
         walk = walk()
     frames, part = walk
-    other = "float32" if precision == "float64" else "float64"
+    def both(first: str) -> tuple[str, str]:
+        return (first, *(p for p in PRECISIONS if p != first))
+
     result = run_benchmark(frames, part, repeats=repeats, progress=say, gibbs_iterations=gibbs_iterations,
-                           precisions=(precision, other))
+                           precisions=both(precision), training_precisions=both(training_precision))
     if dag is not None:
         result.update(run_dag(*dag, progress=say))
     if json_output:

@@ -25,7 +25,8 @@ from tdbn.errors import TrainingDivergedError
 from tdbn.experiments.config import MIN_TRAINING_WINDOWS, check_section, setting_error
 from tdbn.motion.dataset import PARTS, DatasetError, build_dataset
 from tdbn.files import atomic_directory, atomic_output
-from tdbn.models.generator import Generator, precision_of
+from tdbn.models.conditionals import precision_of
+from tdbn.models.generator import Generator
 from tdbn.models.trained import load_model, load_rbm
 from tdbn.experiments.scenarios import ScenarioError, compile_scenario, initial_past, scenario_seed
 from tdbn.experiments.studies import stage_keys
@@ -118,6 +119,7 @@ def _training_params(spec: dict[str, Any]) -> dict[str, Any]:
         "batch_size": spec["batch_size"],
         "n_epochs": spec["epochs"],
         "cd_k": spec["cd_k"],
+        "precision": precision_of(spec),
     }
 
 
@@ -190,7 +192,8 @@ def train_crbm(section: dict[str, Any], data_path: str | Path, hidden_path: str 
         if visible:  # the baseline trains through its estimator (its own loop, in visible_crbm)
             from tdbn.models.visible_crbm import VisibleCRBM
 
-            params = {k: v for k, v in asdict(settings).items() if k != "history_noise"}
+            # the baseline's own loop is float64 only: crbm.precision is the TDBN's CRBM's
+            params = {k: v for k, v in asdict(settings).items() if k not in ("history_noise", "precision")}
             model = VisibleCRBM(**params).fit(states, data["clip_index"], control)
         else:  # the hidden states are float64 in [0, 1] by construction (ConditionalRBM.fit runs the same)
             model = SimpleNamespace(**fit_crbm(settings, np.asarray(states, dtype=np.float64), windows, control))

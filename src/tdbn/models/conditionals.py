@@ -14,9 +14,24 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "CRBMConditionals", "CRBMFrameKernels", "RBMConditionals", "check_fitted", "crbm_fitted_attributes",
-    "logistic_", "rbm_fitted_attributes",
+    "PRECISIONS", "CRBMConditionals", "CRBMFrameKernels", "RBMConditionals", "check_fitted", "check_precision",
+    "crbm_fitted_attributes", "logistic_", "precision_of", "rbm_fitted_attributes",
 ]
+
+#: The floating point the generator and the trainings can run in; the first is the default.
+PRECISIONS = ("float64", "float32")
+
+
+def precision_of(settings) -> str:
+    """A config section's ``precision`` (``rbm``, ``crbm`` or ``generate``; absent: float64)."""
+    return settings.get("precision", PRECISIONS[0])
+
+
+def check_precision(precision) -> np.dtype:
+    """The dtype of ``precision``; ``ValueError`` naming it unless it is one of :data:`PRECISIONS`."""
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+    return np.dtype(precision)
 
 
 def check_fitted(model, attribute: str) -> None:

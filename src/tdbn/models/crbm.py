@@ -13,7 +13,7 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from tdbn.errors import TrainingDivergedError
-from tdbn.models.conditionals import CRBMConditionals, crbm_fitted_attributes
+from tdbn.models.conditionals import CRBMConditionals, check_precision, crbm_fitted_attributes
 from tdbn.models.rbm import validate_frames
 from tdbn.models.training import check_hyperparameters, fit_crbm, training_windows
 
@@ -106,7 +106,7 @@ class ConditionalRBM(CRBMConditionals, BaseEstimator):
         perturbed past back onto the training motion). Drawn from a second generator
         (seeded ``[random_state, 1]``), so 0 leaves every other draw, and the result, unchanged.
     learning_rate, momentum, weight_decay, batch_size, n_epochs, cd_k, random_state,
-    verbose, max_error
+    verbose, max_error, precision
         As in :class:`tdbn.models.rbm.GaussianBernoulliRBM` (``n_epochs`` defaults to 100).
 
     Attributes
@@ -135,6 +135,7 @@ class ConditionalRBM(CRBMConditionals, BaseEstimator):
         verbose=False,
         max_error=1e6,
         history_noise=0.0,
+        precision="float64",
     ):
         self.n_hidden = n_hidden
         self.order = order
@@ -148,6 +149,7 @@ class ConditionalRBM(CRBMConditionals, BaseEstimator):
         self.verbose = verbose
         self.max_error = max_error
         self.history_noise = history_noise
+        self.precision = precision
 
     @classmethod
     def from_arrays(cls, autoregressive, weights, visible_bias, hidden_bias, **params):
@@ -159,6 +161,7 @@ class ConditionalRBM(CRBMConditionals, BaseEstimator):
 
     # ------------------------------------------------------------------- training
     def _validate(self, visible, sequence_index, control):
+        check_precision(self.precision)
         return validate_sequences(self, visible, sequence_index, control)
 
     def fit(self, visible, sequence_index=None, control=None):

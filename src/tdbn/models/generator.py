@@ -24,12 +24,11 @@ from contextlib import nullcontext
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from tdbn.models.conditionals import CRBMConditionals, RBMConditionals
+from tdbn.models.conditionals import CRBMConditionals, RBMConditionals, check_precision
 
 __all__ = ["Generator"]
 
 _MODES = ("mean_field", "stochastic")
-PRECISIONS = ("float64", "float32")
 
 # From this many runs on, a batch's per-frame product is large enough for BLAS threads.
 BATCH_THREADS_FROM = 32
@@ -37,11 +36,6 @@ BATCH_THREADS_FROM = 32
 # One run's ring of past states has room for this many frames before its window is
 # copied back to the end.
 RING_SLACK = 512
-
-
-def precision_of(generate_settings) -> str:
-    """A config's ``generate.precision`` (absent: float64), as the scenarios, the player and the bench read it."""
-    return generate_settings.get("precision", PRECISIONS[0])
 
 
 def past_hidden_runs(past_hidden) -> int:
@@ -119,8 +113,7 @@ class Generator:
     ):
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
-        if precision not in PRECISIONS:
-            raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+        check_precision(precision)
         self.precision = precision
         self._dtype = dtype = np.dtype(precision)
         if int(gibbs_iterations) < 1:

@@ -14,7 +14,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from tdbn.errors import TrainingDivergedError
-from tdbn.models.conditionals import RBMConditionals, check_fitted, logistic_, rbm_fitted_attributes
+from tdbn.models.conditionals import RBMConditionals, check_fitted, check_precision, logistic_, rbm_fitted_attributes
 from tdbn.models.training import accumulate_product_, block_mask, check_hyperparameters, fit_rbm
 
 __all__ = [
@@ -86,7 +86,7 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
     Implementation (:func:`tdbn.models.training.fit_rbm`, see its ``RBMMinibatch`` and
     ``RBMUpdater``): the minibatch loop is kept lean: biases are folded into one
     augmented matrix, the positive and negative statistics come from a single stacked
-    product fused with the momentum term in one BLAS ``dgemm``, every buffer is
+    product fused with the momentum term in one BLAS ``gemm``, every buffer is
     preallocated, an epoch's random numbers are drawn in one call, and BLAS runs
     single-threaded (these products are too small to gain from threads). The mask is applied densely.
 
@@ -117,6 +117,12 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
     max_error : float, default=1e6
         Divergence guard: an epoch whose reconstruction error exceeds it, or any
         non-finite error or parameter, raises :class:`TrainingDivergedError`.
+    precision : {"float64", "float32"}, default="float64"
+        Floating point of the training's parameters, data and products. float32
+        halves the bytes every minibatch moves (about 1.6x faster at the thesis's
+        shapes); the random draws stay float64, so both precisions follow one random
+        stream and differ only by rounding, which grows over the epochs into a
+        different model. The fitted attributes are float64 either way.
 
     Attributes
     ----------
@@ -143,6 +149,7 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
         random_state=None,
         verbose=False,
         max_error=1e6,
+        precision="float64",
     ):
         self.n_hidden = n_hidden
         self.mask = mask
@@ -155,6 +162,7 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
         self.random_state = random_state
         self.verbose = verbose
         self.max_error = max_error
+        self.precision = precision
 
     # ------------------------------------------------------------------ inference
     def transform(self, X):
@@ -178,6 +186,7 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
     def _validate(self, X):
         X = validate_frames(self, X, reset=True)
         check_hyperparameters(self, {"n_hidden": 1, "batch_size": 1, "n_epochs": 0, "cd_k": 1})
+        check_precision(self.precision)
         n_visible = X.shape[1]
         if self.mask is None:
             mask = np.ones((n_visible, self.n_hidden), dtype=bool)

@@ -16,14 +16,16 @@ from numbers import Integral, Real
 import numpy as np
 from scipy.linalg.blas import daxpy as _daxpy
 from scipy.linalg.blas import dgemm as _dgemm
+from scipy.linalg.blas import saxpy as _saxpy
+from scipy.linalg.blas import sgemm as _sgemm
 from threadpoolctl import threadpool_limits
 
 from tdbn.errors import TrainingDivergedError
-from tdbn.models.conditionals import logistic_
+from tdbn.models.conditionals import PRECISIONS, logistic_
 
 __all__ = [
-    "CDSettings", "EpochMonitor", "accumulate_product_", "block_mask", "check_hyperparameters", "fit_crbm", "fit_rbm",
-    "training_windows",
+    "CDSettings", "EpochMonitor", "accumulate_product_", "block_mask", "check_hyperparameters", "fit_crbm",
+    "fit_rbm", "training_windows",
 ]
 
 
@@ -43,6 +45,7 @@ class CDSettings:
     max_error: float = 1e6
     order: int = 3  # the CRBM's only
     history_noise: float = 0.0  # the CRBM's only
+    precision: str = PRECISIONS[0]
 
 
 def check_hyperparameters(model, integers: dict[str, int], reals=("learning_rate", "momentum",
@@ -119,13 +122,15 @@ def training_windows(sequence_index, order: int) -> np.ndarray:
 def accumulate_product_(out: np.ndarray, alpha: float, a: np.ndarray, b: np.ndarray, beta: float):
     """In place: ``out <- beta * out + alpha * a^T @ b`` (one BLAS ``dgemm``, no temporary).
 
-    ``out`` (m, n), ``a`` (k, m) and ``b`` (k, n) are C-ordered float64; BLAS sees
-    their transposes as Fortran-ordered arrays and writes ``out^T`` in place. Fuses
-    a momentum update ``velocity <- momentum velocity + step * gradient`` with the
-    product that computes the gradient. Returns ``out``.
+    ``out`` (m, n), ``a`` (k, m) and ``b`` (k, n) are C-ordered, all float64 (``dgemm``)
+    or all float32 (``sgemm``); BLAS sees their transposes as Fortran-ordered arrays and
+    writes ``out^T`` in place. Fuses a momentum update ``velocity <- momentum velocity +
+    step * gradient`` with the product that computes the gradient. Returns ``out``.
     """
-    result = _dgemm(alpha, b.T, a.T, beta, out.T, trans_b=1, overwrite_c=1)
-    if result.ctypes.data != out.ctypes.data:  # pragma: no cover (the wrapper copied)
+    gemm = _sgemm if out.dtype == np.float32 else _dgemm
+    out_t = out.T
+    result = gemm(alpha, b.T, a.T, beta, out_t, trans_b=1, overwrite_c=1)
+    if result is not out_t:  # pragma: no cover (the wrapper copied; an identity test costs nothing, .ctypes 2 us)
         out[...] = result.T
     return out
 
@@ -155,8 +160,8 @@ class RBMMinibatch:
         self.h0, self.h1_neg = sh[:nb], sh[B : B + nb]
         self.v0a[:, self.nv] = 1.0
         self.v1[:, self.nv] = 1.0
-        self.hs = np.ones((nb, self.nh + 1))  # [binary sample, 1]; ones column never written
-        self.hk = np.empty((nb, self.nh + 1))  # p(h | v_k) of intermediate CD-k steps
+        self.hs = np.ones((nb, self.nh + 1), sv.dtype)  # [binary sample, 1]; ones column never written
+        self.hk = np.empty((nb, self.nh + 1), sv.dtype)  # p(h | v_k) of intermediate CD-k steps
         self.uniforms = uniforms  # (cd_k, nb, nh)
 
     @classmethod
@@ -164,7 +169,7 @@ class RBMMinibatch:
         """A slot with its own buffers, holding the minibatch ``v0`` (nb, n_visible)."""
         nb, nv = v0.shape
         nh = uniforms.shape[-1]
-        slot = cls(np.zeros((2 * nb, nv + 1)), np.zeros((2 * nb, nh + 1)), nb, uniforms)
+        slot = cls(np.zeros((2 * nb, nv + 1), v0.dtype), np.zeros((2 * nb, nh + 1), v0.dtype), nb, uniforms)
         slot.v0a[:, :nv] = v0
         return slot
 
@@ -260,18 +265,18 @@ class EpochMonitor:
             self.progress.set_postfix(error=f"{error:.4g}", refresh=False)
 
 
-def _augment(W, b, c):
+def _augment(W, b, c, dtype=np.float64):
     nv, nh = W.shape
-    Wa = np.zeros((nv + 1, nh + 1))
+    Wa = np.zeros((nv + 1, nh + 1), dtype)
     Wa[:nv, :nh] = W
     Wa[:nv, nh] = b
     Wa[nv, :nh] = c
     return Wa
 
 
-def _grad_mask(mask):
+def _grad_mask(mask, dtype=np.float64):
     nv, nh = mask.shape
-    grad_mask = np.zeros((nv + 1, nh + 1))
+    grad_mask = np.zeros((nv + 1, nh + 1), dtype)
     grad_mask[:nv, :nh] = mask
     grad_mask[:nv, nh] = 1.0
     grad_mask[nv, :nh] = 1.0
@@ -284,29 +289,34 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
 
     ``settings`` carries the estimator's hyperparameters as attributes (the estimator
     itself, or a :class:`CDSettings`); ``X`` float64 and finite, ``mask`` bool
-    (n_visible, n_hidden). Returns the fitted attributes (``weights_``, ``visible_bias_``,
-    ``hidden_bias_``, ``mask_``, ``n_features_in_``, ``reconstruction_error_``).
+    (n_visible, n_hidden). With ``settings.precision`` float32 the parameters, data and
+    products are single precision; the random draws stay float64 (the same stream) and
+    are rounded once an epoch. Returns the fitted attributes, float64 whatever the
+    precision (``weights_``, ``visible_bias_``, ``hidden_bias_``, ``mask_``,
+    ``n_features_in_``, ``reconstruction_error_``).
     """
+    dtype = np.dtype(settings.precision)
     rng = np.random.default_rng(settings.random_state)
     # Initialisation: W ~ N(0, 0.01^2) on the mask, visible bias the data mean, hidden bias 0.
     W = rng.normal(0.0, 0.01, size=(X.shape[1], settings.n_hidden)) * mask
     n_frames, nv = X.shape
     nh, batch, cd_k = settings.n_hidden, min(settings.batch_size, n_frames), settings.cd_k
     lr, mom = float(settings.learning_rate), float(settings.momentum)
-    Wa = _augment(W, X.mean(axis=0), np.zeros(nh))
-    update = RBMUpdater(Wa, _grad_mask(mask), lr, mom, float(settings.weight_decay))
+    Wa = _augment(W, X.mean(axis=0), np.zeros(nh), dtype)
+    update = RBMUpdater(Wa, _grad_mask(mask, dtype), lr, mom, float(settings.weight_decay))
     # All minibatch slots live in two big buffers: sv_all[i] = [v0a; v1a] of slot i.
     n_batches = -(-n_frames // batch)
-    sv_all = np.zeros((n_batches, 2 * batch, nv + 1))
-    sh_all = np.zeros((n_batches, 2 * batch, nh + 1))
-    Xa = np.zeros((n_frames + 1, nv + 1))  # the data with a ones column, + a zero row
+    sv_all = np.zeros((n_batches, 2 * batch, nv + 1), dtype)
+    sh_all = np.zeros((n_batches, 2 * batch, nh + 1), dtype)
+    Xa = np.zeros((n_frames + 1, nv + 1), dtype)  # the data with a ones column, + a zero row
     Xa[:n_frames, :nv] = X
     Xa[:n_frames, nv] = 1.0
     # Frame order, padded with the zero row to fill the short last minibatch.
     order = np.full(n_batches * batch, n_frames)
     order[:n_frames] = np.arange(n_frames)
-    shuffled = np.empty((n_batches * batch, nv + 1))
-    uniforms = np.empty((cd_k, n_frames, nh))
+    shuffled = np.empty((n_batches * batch, nv + 1), dtype)
+    draws = np.empty((cd_k, n_frames, nh))  # float64 at any precision: the same random stream
+    uniforms = draws if dtype == draws.dtype else np.empty(draws.shape, dtype)
     slots = []
     for i, start in enumerate(range(0, n_frames, batch)):
         nb = min(batch, n_frames - start)
@@ -314,7 +324,7 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
         slots.append((slot, slot.phases))
     positive = sv_all[:, :batch]
     shuffled_3d = shuffled.reshape(n_batches, batch, nv + 1)
-    diff = np.empty((n_batches, batch, nv + 1))
+    diff = np.empty((n_batches, batch, nv + 1), dtype)
     diff_flat = diff.reshape(-1)
     scale = 1.0 / (n_frames * nv)
     monitor = EpochMonitor("RBM", settings.n_epochs, settings.max_error, settings.verbose)
@@ -323,7 +333,9 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
         with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
             for epoch in range(settings.n_epochs):
                 rng.shuffle(order[:n_frames])  # in place; the padding stays last
-                rng.random(out=uniforms)
+                rng.random(out=draws)
+                if uniforms is not draws:
+                    uniforms[...] = draws
                 np.take(Xa, order, axis=0, out=shuffled)
                 positive[...] = shuffled_3d
                 for slot, phases in slots:
@@ -334,25 +346,25 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
                 sq_err = float(np.dot(diff_flat, diff_flat))
                 monitor.record(epoch, sq_err * scale, np.isfinite(Wa.sum()))
     return {
-        "weights_": np.ascontiguousarray(Wa[:nv, :nh]), "visible_bias_": Wa[:nv, nh].copy(),
-        "hidden_bias_": Wa[nv, :nh].copy(), "mask_": mask, "n_features_in_": nv, "reconstruction_error_": monitor.errors,
+        "weights_": np.array(Wa[:nv, :nh], dtype=np.float64), "visible_bias_": np.array(Wa[:nv, nh], dtype=np.float64),
+        "hidden_bias_": np.array(Wa[nv, :nh], dtype=np.float64), "mask_": mask, "n_features_in_": nv, "reconstruction_error_": monitor.errors,
     }
 
 
 class CRBMMinibatch:
     """Preallocated buffers of one CRBM minibatch slot (the epoch loop allocates nothing)."""
 
-    def __init__(self, nb, H, K2, order, clamped):
+    def __init__(self, nb, H, K2, order, clamped, dtype=np.float64):
         self.nb, self.clamped = nb, clamped
-        self.past = np.empty((nb, order * H))  # [v_{t-1}, ..., v_{t-order}]
-        self.v0 = np.empty((nb, H))
-        self.control = np.empty((nb, K2))
-        self.dyn = np.empty((nb, H))
-        self.h0 = np.empty((nb, K2))
-        self.hs = np.empty((nb, K2))
-        self.v1 = np.empty((nb, H))
-        self.h1 = np.empty((nb, K2))
-        self.diff = np.empty((nb, H))
+        self.past = np.empty((nb, order * H), dtype)  # [v_{t-1}, ..., v_{t-order}]
+        self.v0 = np.empty((nb, H), dtype)
+        self.control = np.empty((nb, K2), dtype)
+        self.dyn = np.empty((nb, H), dtype)
+        self.h0 = np.empty((nb, K2), dtype)
+        self.hs = np.empty((nb, K2), dtype)
+        self.v1 = np.empty((nb, H), dtype)
+        self.h1 = np.empty((nb, K2), dtype)
+        self.diff = np.empty((nb, H), dtype)
         self.uniforms = None  # (cd_k, nb, K2) view, set by the caller
 
     def cd(self, A2, b, W, c) -> float:
@@ -410,6 +422,7 @@ class CRBMUpdater:
         self.tmp_W = np.empty_like(W)
         self.grad_b, self.grad_c, self.tmp_c = np.empty_like(b), np.empty_like(c), np.empty_like(c)
         self._A_flat, self._vel_A_flat = A2.reshape(-1), self.vel_A.reshape(-1)
+        self._axpy = _saxpy if A2.dtype == np.float32 else _daxpy
 
     def __call__(self, slot: CRBMMinibatch) -> None:
         lr, mom, lr_decay = self.lr, self.mom, self.lr_decay
@@ -417,7 +430,7 @@ class CRBMUpdater:
         # Autoregressive weights: vel_A <- mom vel_A + step past^T diff  (one dgemm).
         accumulate_product_(self.vel_A, step, slot.past, slot.diff, mom)
         if lr_decay:
-            _daxpy(self._A_flat, self._vel_A_flat, a=-lr_decay)
+            self._axpy(self._A_flat, self._vel_A_flat, a=-lr_decay)
         self.A2 += self.vel_A
         # Top weights: [<v0 h0> - <v1 h1>].
         np.dot(slot.v0.T, slot.h_pos, out=self.grad_W)
@@ -449,10 +462,12 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
     :func:`training_windows`); the maths is :class:`tdbn.models.crbm.ConditionalRBM`'s.
 
     ``settings`` carries the hyperparameters (``n_hidden``, ``order``, ...) as attributes;
-    ``control`` (T, n_hidden) clamps the top layer, None leaves it free. Returns the fitted
-    attributes (``autoregressive_``, ``weights_``, ``visible_bias_``, ``hidden_bias_``,
-    ``n_features_in_``, ``reconstruction_error_``).
+    ``control`` (T, n_hidden) clamps the top layer, None leaves it free. ``settings.precision``
+    as in :func:`fit_rbm` (the history noise, too, is drawn in float64). Returns the fitted
+    attributes, float64 (``autoregressive_``, ``weights_``, ``visible_bias_``,
+    ``hidden_bias_``, ``n_features_in_``, ``reconstruction_error_``).
     """
+    dtype = np.dtype(settings.precision)
     rng = np.random.default_rng(settings.random_state)
     T, H = V.shape
     K2, order, cd_k = settings.n_hidden, settings.order, settings.cd_k
@@ -471,24 +486,26 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
                      else rng.spawn(1)[0])  # a Generator or None: a child stream (spawning draws nothing)
 
     # Initialisation: weights N(0, 0.01^2), biases zero.
-    W = rng.normal(0.0, 0.01, size=(H, K2))
-    A2 = rng.normal(0.0, 0.01, size=(order * H, H))  # [A[0]; ...; A[order-1]]
-    b, c = np.zeros(H), np.zeros(K2)
+    W = rng.normal(0.0, 0.01, size=(H, K2)).astype(dtype, copy=False)
+    A2 = rng.normal(0.0, 0.01, size=(order * H, H)).astype(dtype, copy=False)  # [A[0]; ...; A[order-1]]
+    b, c = np.zeros(H, dtype), np.zeros(K2, dtype)
     update = CRBMUpdater(A2, b, W, c, lr, mom, float(settings.weight_decay))
 
     # Training windows: current frame, past frames (most recent first), control.
-    cur_all = V[windows]
-    past_all = np.empty((n_win, order * H))
+    cur_all = V[windows].astype(dtype, copy=False)
+    past_all = np.empty((n_win, order * H), dtype)
     for k in range(order):
         past_all[:, k * H : (k + 1) * H] = V[windows - k - 1]
-    ctrl_all = control[windows] if clamped else None
+    ctrl_all = control[windows].astype(dtype, copy=False) if clamped else None
 
     order_buf = np.arange(n_win)
-    uniforms = np.empty((cd_k, n_win, K2))
+    draws = np.empty((cd_k, n_win, K2))  # float64 at any precision: the same random stream
+    uniforms = draws if dtype == draws.dtype else np.empty(draws.shape, dtype)
+    noise_draws = np.empty((batch, order * H)) if noise and dtype != draws.dtype else None
     slots = []
     for start in range(0, n_win, batch):
         nb = min(batch, n_win - start)
-        slot = CRBMMinibatch(nb, H, K2, order, clamped)
+        slot = CRBMMinibatch(nb, H, K2, order, clamped, dtype)
         slot.uniforms = uniforms[:, start : start + nb]
         slots.append((order_buf[start : start + nb], slot))
     scale = 1.0 / (n_win * H)
@@ -498,20 +515,29 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
         with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
             for epoch in range(settings.n_epochs):
                 rng.shuffle(order_buf)
-                rng.random(out=uniforms)
+                rng.random(out=draws)
+                if uniforms is not draws:
+                    uniforms[...] = draws
                 sq_err = 0.0
                 for rows, slot in slots:
                     take(cur_all, rows, axis=0, out=slot.v0)
                     take(past_all, rows, axis=0, out=slot.past)
                     if noise:  # a denoising history: the past perturbed (in [0, 1]), the frame to reconstruct not
-                        slot.past += noise * noise_rng.standard_normal(slot.past.shape)
+                        if noise_draws is None:
+                            slot.past += noise * noise_rng.standard_normal(slot.past.shape)
+                        else:  # float64 draws, scaled, then rounded: the float64 training's noise, rounded
+                            drawn = noise_rng.standard_normal(out=noise_draws[: slot.nb])
+                            drawn *= noise
+                            slot.past += drawn
                         np.clip(slot.past, 0.0, 1.0, out=slot.past)
                     if clamped:
                         take(ctrl_all, rows, axis=0, out=slot.control)
                     sq_err += slot.cd(A2, b, W, c)
                     update(slot)
                 monitor.record(epoch, sq_err * scale, np.isfinite(A2.sum() + W.sum() + b.sum()))
+    as_float64 = lambda a: a.astype(np.float64, copy=False)  # noqa: E731 (four arrays)
     return {
-        "autoregressive_": A2.reshape(order, H, H), "weights_": W, "visible_bias_": b, "hidden_bias_": c,
-        "n_features_in_": H, "reconstruction_error_": monitor.errors,
+        "autoregressive_": as_float64(A2.reshape(order, H, H)), "weights_": as_float64(W),
+        "visible_bias_": as_float64(b), "hidden_bias_": as_float64(c), "n_features_in_": H,
+        "reconstruction_error_": monitor.errors,
     }

@@ -199,7 +199,7 @@ class PlayerModel:
         from tdbn.experiments.config import config_sha256
         from tdbn.experiments.scenarios import onset_frames
         from tdbn.experiments.studies import stage_keys
-        from tdbn.models.generator import precision_of
+        from tdbn.models.conditionals import precision_of
         from tdbn.models.trained import load_experiment
 
         _, section = load_section(experiment, config_files)

@@ -120,7 +120,7 @@ def training_windows(sequence_index, order: int) -> np.ndarray:
 
 
 def accumulate_product_(out: np.ndarray, alpha: float, a: np.ndarray, b: np.ndarray, beta: float):
-    """In place: ``out <- beta * out + alpha * a^T @ b`` (one BLAS ``dgemm``, no temporary).
+    """In place: ``out <- beta * out + alpha * a^T @ b`` (one BLAS ``gemm``, no temporary).
 
     ``out`` (m, n), ``a`` (k, m) and ``b`` (k, n) are C-ordered, all float64 (``dgemm``)
     or all float32 (``sgemm``); BLAS sees their transposes as Fortran-ordered arrays and
@@ -208,7 +208,7 @@ class RBMUpdater:
     ``mask`` the connectivity (ones on the bias row and column) and ``D`` selects the
     weights (no decay on biases). Since ``vel`` is zero off the mask, masking
     ``momentum vel + step gradient`` equals masking the gradient alone; this lets one
-    ``dgemm`` compute the gradient and the momentum term together.
+    ``gemm`` compute the gradient and the momentum term together.
     """
 
     def __init__(self, Wa, grad_mask, learning_rate, momentum, weight_decay):
@@ -408,8 +408,8 @@ class CRBMUpdater:
 
     ``vel <- momentum vel + lr (grad - weight_decay P)``, ``P <- P + vel``, with
     ``grad`` the minibatch mean of the CD statistics (decay on ``A`` and ``W`` only).
-    The 67,500-entry autoregressive update is fused into BLAS: one ``dgemm``
-    (``vel_A <- momentum vel_A + lr / nb past^T diff``), one ``daxpy`` (decay) and
+    The 67,500-entry autoregressive update is fused into BLAS: one ``gemm``
+    (``vel_A <- momentum vel_A + lr / nb past^T diff``), one ``axpy`` (decay) and
     one addition, instead of seven passes over the array.
     """
 
@@ -427,7 +427,7 @@ class CRBMUpdater:
     def __call__(self, slot: CRBMMinibatch) -> None:
         lr, mom, lr_decay = self.lr, self.mom, self.lr_decay
         step = lr / slot.nb
-        # Autoregressive weights: vel_A <- mom vel_A + step past^T diff  (one dgemm).
+        # Autoregressive weights: vel_A <- mom vel_A + step past^T diff  (one gemm).
         accumulate_product_(self.vel_A, step, slot.past, slot.diff, mom)
         if lr_decay:
             self._axpy(self._A_flat, self._vel_A_flat, a=-lr_decay)

@@ -54,8 +54,10 @@ def test_rbm_passes_every_sklearn_check(array_api, precision):
 # of 1e-3 diverges within an epoch (and says so), so its checks run at 1e-4.
 @pytest.mark.parametrize("model", [ConditionalRBM(n_hidden=3, order=1, n_epochs=3, random_state=0),
                                    ConditionalRBM(n_hidden=3, order=1, n_epochs=3, random_state=0, precision="float32"),
-                                   VisibleCRBM(n_hidden=3, order=1, n_epochs=3, random_state=0, learning_rate=1e-4)],
-                         ids=["ConditionalRBM", "ConditionalRBM-float32", "VisibleCRBM"])
+                                   VisibleCRBM(n_hidden=3, order=1, n_epochs=3, random_state=0, learning_rate=1e-4),
+                                   VisibleCRBM(n_hidden=3, order=1, n_epochs=3, random_state=0, learning_rate=1e-4,
+                                               precision="float32")],
+                         ids=["ConditionalRBM", "ConditionalRBM-float32", "VisibleCRBM", "VisibleCRBM-float32"])
 def test_crbm_passes_every_check_that_applies(array_api, model):
     """The TDBN's CRBM and the visible CRBM baseline validate their input the same way."""
     results = _run(model, CRBM_Y_AS_CLIP_LABELS)

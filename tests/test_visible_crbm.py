@@ -72,6 +72,23 @@ def test_training_predicts_the_next_frame_better_than_the_past():
                                   model.top_probability(visible[:1], past=past))
 
 
+@pytest.mark.parametrize("clamped", [False, True])
+def test_float32_training_is_the_float64_training_rounded(clamped):
+    """crbm.precision reaches the baseline too: the same draws, rounding apart, float64 attributes."""
+    visible, sequence = _data(T=60)
+    control = np.repeat(np.eye(K)[[0, 1]], 30, axis=0) if clamped else None
+    kwargs = dict(n_hidden=K, order=ORDER, learning_rate=0.01, n_epochs=10, random_state=2)
+    double = VisibleCRBM(**kwargs).fit(visible, sequence, control)
+    single = VisibleCRBM(**kwargs, precision="float32").fit(visible, sequence, control)
+    for name in ("autoregressive_", "past_to_hidden_", "weights_", "visible_bias_", "hidden_bias_"):
+        assert getattr(single, name).dtype == np.float64, name
+        difference = np.abs(getattr(single, name) - getattr(double, name)).max()
+        assert 0 < difference < 1e-5, (name, difference)
+    np.testing.assert_allclose(single.reconstruction_error_, double.reconstruction_error_, rtol=1e-4)
+    with pytest.raises(ValueError, match="precision must be one of"):
+        VisibleCRBM(**{**kwargs, "precision": "float16"}).fit(visible, sequence, control)
+
+
 def test_generator_runs_the_visible_crbm_on_angles():
     visible, sequence = _data(T=200)
     sequence = np.repeat([0, 1], 100)

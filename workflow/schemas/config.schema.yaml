@@ -34,7 +34,7 @@ $defs:
       epochs: {type: integer, minimum: 1}
       cd_k: {type: integer, minimum: 1}
       history_noise: {type: number, minimum: 0, description: "std of Gaussian noise added to the past states during CRBM training only (0: none)"}
-      precision: {enum: [float64, float32], description: "floating point of the CRBM's training (absent: float64; the visible-CRBM baseline trains in float64); the stored model is float64 either way"}
+      precision: {enum: [float64, float32], description: "floating point of the CRBM's training, the visible-CRBM baseline's too (absent: float64); the stored model is float64 either way"}
   generate:
     type: object
     additionalProperties: false

@@ -13,7 +13,7 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from tdbn.models.crbm import validate_sequences
-from tdbn.models.conditionals import check_fitted, logistic_
+from tdbn.models.conditionals import check_fitted, check_precision, logistic_
 from tdbn.models.training import EpochMonitor
 
 __all__ = ["VisibleCRBM"]
@@ -50,8 +50,9 @@ class VisibleCRBM(BaseEstimator):
         K: hidden units (the control's width when a control is given).
     order : int, default=3
     learning_rate, momentum, weight_decay, batch_size, n_epochs, cd_k, random_state,
-    verbose, max_error
-        As in :class:`tdbn.models.crbm.ConditionalRBM`.
+    verbose, max_error, precision
+        As in :class:`tdbn.models.crbm.ConditionalRBM` (``precision`` float32: parameters,
+        data and products in single precision, the uniforms drawn in float64).
 
     Attributes
     ----------
@@ -67,7 +68,8 @@ class VisibleCRBM(BaseEstimator):
     """
 
     def __init__(self, n_hidden=20, order=3, learning_rate=1e-3, momentum=0.9, weight_decay=2e-4,
-                 batch_size=10, n_epochs=100, cd_k=1, random_state=None, verbose=False, max_error=1e6):
+                 batch_size=10, n_epochs=100, cd_k=1, random_state=None, verbose=False, max_error=1e6,
+                 precision="float64"):
         self.n_hidden = n_hidden
         self.order = order
         self.learning_rate = learning_rate
@@ -79,6 +81,7 @@ class VisibleCRBM(BaseEstimator):
         self.random_state = random_state
         self.verbose = verbose
         self.max_error = max_error
+        self.precision = precision
 
     # ----------------------------------------------------- the Generator's interface
     def _past_flat(self, past):
@@ -141,6 +144,7 @@ class VisibleCRBM(BaseEstimator):
 
     # --------------------------------------------------------------------- training
     def _validate(self, visible, sequence_index, control):
+        check_precision(self.precision)
         return validate_sequences(self, visible, sequence_index, control)
 
     def fit(self, visible, sequence_index=None, control=None):
@@ -149,16 +153,19 @@ class VisibleCRBM(BaseEstimator):
         ``control`` (T, K) clamps the hidden units to the given values; ``None`` leaves them free.
         """
         V, windows, control = self._validate(visible, sequence_index, control)
+        dtype = np.dtype(self.precision)
         rng = np.random.default_rng(self.random_state)
         T, D = V.shape
         K, order = self.n_hidden, self.order
-        W = rng.normal(0.0, 0.01, size=(D, K))
-        A = rng.normal(0.0, 0.01, size=(order * D, D))  # [A[0]; ...; A[order-1]]
-        B = rng.normal(0.0, 0.01, size=(order * D, K))
-        a, c = np.zeros(D), np.zeros(K)
+        W = rng.normal(0.0, 0.01, size=(D, K)).astype(dtype, copy=False)
+        A = rng.normal(0.0, 0.01, size=(order * D, D)).astype(dtype, copy=False)  # [A[0]; ...; A[order-1]]
+        B = rng.normal(0.0, 0.01, size=(order * D, K)).astype(dtype, copy=False)
+        a, c = np.zeros(D, dtype), np.zeros(K, dtype)
         params = (W, A, B, a, c)
         velocity = [np.zeros_like(p) for p in params]
         decayed = (True, True, True, False, False)
+        V = V.astype(dtype, copy=False)
+        control = None if control is None else control.astype(dtype, copy=False)
         current = V[windows]
         past = np.concatenate([V[windows - k - 1] for k in range(order)], axis=1)
         n_win = windows.size
@@ -176,7 +183,7 @@ class VisibleCRBM(BaseEstimator):
                         h = h0
                         for step in range(self.cd_k):
                             if not (control is not None and step == 0):
-                                h = (rng.random(h.shape) < h).astype(np.float64)
+                                h = (rng.random(h.shape) < h).astype(dtype)  # float64 draws at any precision
                             v1 = dyn_v + h @ W.T
                             h1 = logistic_(v1 @ W + dyn_h)
                             h = h1
@@ -190,9 +197,10 @@ class VisibleCRBM(BaseEstimator):
                             vel += lr * (grad - decay * param) if decays else lr * grad
                             param += vel
                     monitor.record(epoch, sq_err / (n_win * D))
-        self.autoregressive_ = A.reshape(order, D, D)
-        self.past_to_hidden_ = B.reshape(order, D, K)
-        self.weights_, self.visible_bias_, self.hidden_bias_ = W, a, c
+        as_float64 = lambda x: x.astype(np.float64, copy=False)  # noqa: E731 (five arrays)
+        self.autoregressive_ = as_float64(A.reshape(order, D, D))
+        self.past_to_hidden_ = as_float64(B.reshape(order, D, K))
+        self.weights_, self.visible_bias_, self.hidden_bias_ = as_float64(W), as_float64(a), as_float64(c)
         self.reconstruction_error_ = monitor.errors
         return self
 

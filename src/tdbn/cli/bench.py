@@ -324,7 +324,8 @@ def main(json_output: bool = False, walk=None, repeats: int = 5, stream=None, gi
         say("loading the walk data")
         walk = walk()
     frames, part = walk
-    def both(first: str) -> tuple[str, str]:
+
+    def both(first: str) -> tuple[str, str]:  # the pipeline's precision first, then the other
         return (first, *(p for p in PRECISIONS if p != first))
 
     result = run_benchmark(frames, part, repeats=repeats, progress=say, gibbs_iterations=gibbs_iterations,

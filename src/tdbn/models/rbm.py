@@ -119,10 +119,11 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
         non-finite error or parameter, raises :class:`TrainingDivergedError`.
     precision : {"float64", "float32"}, default="float64"
         Floating point of the training's parameters, data and products. float32
-        halves the bytes every minibatch moves (about 1.6x faster at the thesis's
-        shapes); the random draws stay float64, so both precisions follow one random
-        stream and differ only by rounding, which grows over the epochs into a
-        different model. The fitted attributes are float64 either way.
+        halves the bytes every minibatch moves (about 1.5x faster at the thesis's
+        shapes, ``python -m tdbn bench``); the random draws stay float64, so both
+        precisions follow one random stream and differ only by rounding, which grows
+        over the epochs into a different model. The fitted attributes are float64
+        either way.
 
     Attributes
     ----------

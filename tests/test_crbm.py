@@ -15,6 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from rounding import assert_rounding_apart
 from tdbn.models.crbm import ConditionalRBM
 from tdbn.models.training import CRBMMinibatch, CRBMUpdater, training_windows
 from tdbn.models.rbm import TrainingDivergedError
@@ -328,11 +329,7 @@ def test_float32_training_is_the_float64_training_rounded(clamped, history_noise
     kwargs = dict(n_hidden=3, order=2, n_epochs=10, random_state=4, learning_rate=1e-2, history_noise=history_noise)
     double = ConditionalRBM(**kwargs).fit(V, seq, control)
     single = ConditionalRBM(**kwargs, precision="float32").fit(V, seq, control)
-    for name in ("autoregressive_", "weights_", "visible_bias_", "hidden_bias_"):
-        assert getattr(single, name).dtype == np.float64, name
-        difference = np.abs(getattr(single, name) - getattr(double, name)).max()
-        assert 0 < difference < 1e-5, (name, difference)
-    np.testing.assert_allclose(single.reconstruction_error_, double.reconstruction_error_, rtol=1e-4)
+    assert_rounding_apart(single, double, ("autoregressive_", "weights_", "visible_bias_", "hidden_bias_"))
     with pytest.raises(ValueError, match="precision must be one of"):
         ConditionalRBM(**{**kwargs, "precision": "half"}).fit(V, seq, control)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rounding import assert_rounding_apart
 from tdbn.models.generator import Generator
 from tdbn.models.visible_crbm import VisibleCRBM
 
@@ -80,11 +81,7 @@ def test_float32_training_is_the_float64_training_rounded(clamped):
     kwargs = dict(n_hidden=K, order=ORDER, learning_rate=0.01, n_epochs=10, random_state=2)
     double = VisibleCRBM(**kwargs).fit(visible, sequence, control)
     single = VisibleCRBM(**kwargs, precision="float32").fit(visible, sequence, control)
-    for name in ("autoregressive_", "past_to_hidden_", "weights_", "visible_bias_", "hidden_bias_"):
-        assert getattr(single, name).dtype == np.float64, name
-        difference = np.abs(getattr(single, name) - getattr(double, name)).max()
-        assert 0 < difference < 1e-5, (name, difference)
-    np.testing.assert_allclose(single.reconstruction_error_, double.reconstruction_error_, rtol=1e-4)
+    assert_rounding_apart(single, double, ("autoregressive_", "past_to_hidden_", "weights_", "visible_bias_", "hidden_bias_"))
     with pytest.raises(ValueError, match="precision must be one of"):
         VisibleCRBM(**{**kwargs, "precision": "float16"}).fit(visible, sequence, control)
 

@@ -113,9 +113,8 @@ class Generator:
     ):
         if mode not in _MODES:
             raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
-        check_precision(precision)
         self.precision = precision
-        self._dtype = dtype = np.dtype(precision)
+        self._dtype = dtype = check_precision(precision)
         if int(gibbs_iterations) < 1:
             raise ValueError("gibbs_iterations must be >= 1")
         self.rbm, self.crbm = rbm, crbm

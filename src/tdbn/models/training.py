@@ -265,6 +265,23 @@ class EpochMonitor:
             self.progress.set_postfix(error=f"{error:.4g}", refresh=False)
 
 
+class EpochUniforms:
+    """An epoch's uniforms, drawn in float64 at any precision (one random stream, so a
+    float32 training is the float64 one rounded) and held in the training's ``dtype``.
+
+    ``values`` is the array the minibatch slots take views of; :meth:`draw` refills it.
+    """
+
+    def __init__(self, shape, dtype):
+        self.draws = np.empty(shape)
+        self.values = self.draws if np.dtype(dtype) == self.draws.dtype else np.empty(shape, dtype)
+
+    def draw(self, rng) -> None:
+        rng.random(out=self.draws)
+        if self.values is not self.draws:
+            self.values[...] = self.draws
+
+
 def _augment(W, b, c, dtype=np.float64):
     nv, nh = W.shape
     Wa = np.zeros((nv + 1, nh + 1), dtype)
@@ -315,8 +332,8 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
     order = np.full(n_batches * batch, n_frames)
     order[:n_frames] = np.arange(n_frames)
     shuffled = np.empty((n_batches * batch, nv + 1), dtype)
-    draws = np.empty((cd_k, n_frames, nh))  # float64 at any precision: the same random stream
-    uniforms = draws if dtype == draws.dtype else np.empty(draws.shape, dtype)
+    epoch_uniforms = EpochUniforms((cd_k, n_frames, nh), dtype)
+    uniforms = epoch_uniforms.values
     slots = []
     for i, start in enumerate(range(0, n_frames, batch)):
         nb = min(batch, n_frames - start)
@@ -333,9 +350,7 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
         with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
             for epoch in range(settings.n_epochs):
                 rng.shuffle(order[:n_frames])  # in place; the padding stays last
-                rng.random(out=draws)
-                if uniforms is not draws:
-                    uniforms[...] = draws
+                epoch_uniforms.draw(rng)
                 np.take(Xa, order, axis=0, out=shuffled)
                 positive[...] = shuffled_3d
                 for slot, phases in slots:
@@ -499,9 +514,9 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
     ctrl_all = control[windows].astype(dtype, copy=False) if clamped else None
 
     order_buf = np.arange(n_win)
-    draws = np.empty((cd_k, n_win, K2))  # float64 at any precision: the same random stream
-    uniforms = draws if dtype == draws.dtype else np.empty(draws.shape, dtype)
-    noise_draws = np.empty((batch, order * H)) if noise and dtype != draws.dtype else None
+    epoch_uniforms = EpochUniforms((cd_k, n_win, K2), dtype)
+    uniforms = epoch_uniforms.values
+    noise_draws = np.empty((batch, order * H)) if noise else None  # float64 at any precision, like the uniforms
     slots = []
     for start in range(0, n_win, batch):
         nb = min(batch, n_win - start)
@@ -515,29 +530,23 @@ def fit_crbm(settings, V: np.ndarray, windows: np.ndarray, control: np.ndarray |
         with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(1, "blas"):
             for epoch in range(settings.n_epochs):
                 rng.shuffle(order_buf)
-                rng.random(out=draws)
-                if uniforms is not draws:
-                    uniforms[...] = draws
+                epoch_uniforms.draw(rng)
                 sq_err = 0.0
                 for rows, slot in slots:
                     take(cur_all, rows, axis=0, out=slot.v0)
                     take(past_all, rows, axis=0, out=slot.past)
                     if noise:  # a denoising history: the past perturbed (in [0, 1]), the frame to reconstruct not
-                        if noise_draws is None:
-                            slot.past += noise * noise_rng.standard_normal(slot.past.shape)
-                        else:  # float64 draws, scaled, then rounded: the float64 training's noise, rounded
-                            drawn = noise_rng.standard_normal(out=noise_draws[: slot.nb])
-                            drawn *= noise
-                            slot.past += drawn
+                        drawn = noise_rng.standard_normal(out=noise_draws[: slot.nb])
+                        drawn *= noise
+                        slot.past += drawn  # rounded to the training's precision here
                         np.clip(slot.past, 0.0, 1.0, out=slot.past)
                     if clamped:
                         take(ctrl_all, rows, axis=0, out=slot.control)
                     sq_err += slot.cd(A2, b, W, c)
                     update(slot)
                 monitor.record(epoch, sq_err * scale, np.isfinite(A2.sum() + W.sum() + b.sum()))
-    as_float64 = lambda a: a.astype(np.float64, copy=False)  # noqa: E731 (four arrays)
     return {
-        "autoregressive_": as_float64(A2.reshape(order, H, H)), "weights_": as_float64(W),
-        "visible_bias_": as_float64(b), "hidden_bias_": as_float64(c), "n_features_in_": H,
+        "autoregressive_": np.asarray(A2.reshape(order, H, H), np.float64), "weights_": np.asarray(W, np.float64),
+        "visible_bias_": np.asarray(b, np.float64), "hidden_bias_": np.asarray(c, np.float64), "n_features_in_": H,
         "reconstruction_error_": monitor.errors,
     }

@@ -197,10 +197,9 @@ class VisibleCRBM(BaseEstimator):
                             vel += lr * (grad - decay * param) if decays else lr * grad
                             param += vel
                     monitor.record(epoch, sq_err / (n_win * D))
-        as_float64 = lambda x: x.astype(np.float64, copy=False)  # noqa: E731 (five arrays)
-        self.autoregressive_ = as_float64(A.reshape(order, D, D))
-        self.past_to_hidden_ = as_float64(B.reshape(order, D, K))
-        self.weights_, self.visible_bias_, self.hidden_bias_ = as_float64(W), as_float64(a), as_float64(c)
+        self.autoregressive_ = np.asarray(A.reshape(order, D, D), np.float64)
+        self.past_to_hidden_ = np.asarray(B.reshape(order, D, K), np.float64)
+        self.weights_, self.visible_bias_, self.hidden_bias_ = (np.asarray(x, np.float64) for x in (W, a, c))
         self.reconstruction_error_ = monitor.errors
         return self
 

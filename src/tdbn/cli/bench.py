@@ -97,12 +97,15 @@ def _tag(precision: str, precisions: Sequence[str]) -> str:
     return "" if precision == precisions[0] else f"_{precision}"
 
 
-def _best_time(function: Callable[[], object], repeats: int) -> float:
-    best = np.inf
+def _best_times_taking_turns(works: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """The best wall time of each work over ``repeats`` rounds, each round running every work once,
+    so that a slow stretch of a shared host spreads over all of them rather than sinking one figure."""
+    best = dict.fromkeys(works, np.inf)
     for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        best = min(best, time.perf_counter() - start)
+        for key, work in works.items():
+            start = time.perf_counter()
+            work()
+            best[key] = min(best[key], time.perf_counter() - start)
     return best
 
 
@@ -143,11 +146,9 @@ def run_benchmark(
         if precision == training_precisions[0]:
             fitted.update(rbm=rbm, crbm=crbm, hidden=hidden)
 
-    best: dict[str, float] = {}
-    for _ in range(repeats):
-        for precision in training_precisions:
-            key = f"train_walk_s{_tag(precision, training_precisions)}"
-            best[key] = min(best.get(key, np.inf), _best_time(lambda: train(precision), 1))
+    best = _best_times_taking_turns({f"train_walk_s{_tag(precision, training_precisions)}":
+                                     (lambda precision=precision: train(precision))
+                                     for precision in training_precisions}, repeats)
     result.update(best)
     say("  " + ", ".join(f"{key} = {value:.3f}" for key, value in best.items()))
 
@@ -159,18 +160,15 @@ def run_benchmark(
     X01 = (X - X.min(axis=0)) / np.where(span > 0, span, 1.0)
     inputs = {"": X01, "_float32_input": X01.astype(np.float32)}
     say(f"RBM throughput: ours vs sklearn BernoulliRBM, {rbm_epochs} epochs, batch 10, x{repeats}")
-    best = {}
-    for _ in range(repeats):
-        for precision in training_precisions:
-            ours = GaussianBernoulliRBM(mask=mask, n_epochs=rbm_epochs, random_state=seed, precision=precision)
-            key = f"rbm{_tag(precision, training_precisions)}"
-            best[key] = min(best.get(key, np.inf), _best_time(lambda: ours.fit(X), 1))
-        for suffix, data in inputs.items():
-            theirs = BernoulliRBM(
-                n_components=n_hidden, batch_size=10, learning_rate=1e-3, n_iter=rbm_epochs, random_state=seed
-            )
-            key = f"sklearn{suffix}"
-            best[key] = min(best.get(key, np.inf), _best_time(lambda: theirs.fit(data), 1))
+    works = {f"rbm{_tag(precision, training_precisions)}":
+             GaussianBernoulliRBM(mask=mask, n_epochs=rbm_epochs, random_state=seed, precision=precision).fit
+             for precision in training_precisions}
+    works = {key: (lambda fit=fit: fit(X)) for key, fit in works.items()}
+    for suffix, data in inputs.items():
+        theirs = BernoulliRBM(n_components=n_hidden, batch_size=10, learning_rate=1e-3, n_iter=rbm_epochs,
+                              random_state=seed)
+        works[f"sklearn{suffix}"] = lambda fit=theirs.fit, data=data: fit(data)
+    best = _best_times_taking_turns(works, repeats)
     for precision in training_precisions:
         tag = _tag(precision, training_precisions)
         result[f"rbm_epochs_per_s{tag}"] = rbm_epochs / best[f"rbm{tag}"]
@@ -236,12 +234,8 @@ def run_benchmark(
         tag = _tag(precision, FLOOR_PRECISIONS)
         timed.append((f"matmul_products_per_s_batch100_blas_default{tag}", products(precision, None), n_products))
         timed.append((f"matmul_products_per_s_batch100_blas_1thread{tag}", products(precision, 1), n_products))
-    # Each repeat times every item once, so that a slow stretch of a shared host spreads
-    # over all of them (the generator and its floor alike) rather than sinking one figure.
-    best: dict[str, float] = {}
-    for _ in range(repeats):
-        for key, work, _units in timed:
-            best[key] = min(best.get(key, np.inf), _best_time(work, 1))
+    # the generator and its floor alike take turns
+    best = _best_times_taking_turns({key: work for key, work, _units in timed}, repeats)
     for key, _work, units in timed:
         result[key] = units / best[key]
     floors = {}

@@ -107,6 +107,18 @@ experiments:
     # 1.12x.
     crbm:
       history_noise: 0.4
+    # Departs from the thesis's 1000 epochs (our rate 1e-3; the thesis gives none): the RBM
+    # trained 10000 epochs at 3e-3. At 1000 epochs of 1e-3 it is still learning: its round
+    # trip loses part of each swing, and the CRBM over those codes walks with some channels
+    # swinging a third too far (periodic amplitude up to 1.32-1.38 of training) and a basin
+    # that seed 2 leaves (52 of 100 perturbed walks back). Study rbm_seeds over seeds 0-9:
+    # every perturbed walk back on every seed, amplitude 1.17-1.30 at the highest channel
+    # and 0.81-0.89 at the lowest, the right leg filled in with 7.6-8.2 degrees RMS (from
+    # 7.9-8.9); 3000 epochs at 3e-3 leave one seed at 79 (study bottom_rbm has the budgets
+    # around it, study thesis the thesis's).
+    rbm:
+      epochs: 10000
+      learning_rate: 0.003
     scenarios:
       walk_long:
         seconds: 60
@@ -172,8 +184,14 @@ experiments:
     # more perturbed walks come back. The feet still slide. The robustness study has the
     # shipped walk_root's numbers per seed; study bottom_rbm (`snakemake study_bottom_rbm`,
     # docs/studies.md) sets the unit-variance walk_root and other visible stds beside it.
+    # Trained 10000 epochs at 3e-3, as the walk (see there): over seeds 0-9 (study rbm_seeds)
+    # every perturbed walk comes back on every seed (at 1000 epochs of 1e-3, seeds 1 and 9
+    # bring back 62 and 78 of 100) and the period, the left leg's return and the shift's
+    # leap hold on all ten. The feet still slide.
     rbm:
       visible_std: 0.5
+      epochs: 10000
+      learning_rate: 0.003
     clips:
       - name: walk
         asf: subjects/02/02.asf
@@ -227,18 +245,29 @@ experiments:
     # in one leap with almost no hysteresis; 1 unit keeps a wide bistable range but
     # completes run -> walk only in 40-51 frames; 2 units on the clean history complete
     # both in 12-23 frames but are monostable (the ramps' hysteresis is lag). Departing
-    # from the thesis, each training minibatch adds Gaussian noise of std 0.3 to the
-    # past hidden states (crbm.history_noise; the thesis trains on the clean past): the
-    # model learns to pull a perturbed history back onto each gait's cycle, and, at the
-    # thesis's 100 epochs, keeps a bistable range. Over seeds 0-4: complete transitions
+    # from the thesis, each training minibatch adds Gaussian noise to the past hidden
+    # states (crbm.history_noise; the thesis trains on the clean past): the model learns
+    # to pull a perturbed history back onto each gait's cycle, and, at the thesis's 100
+    # epochs, keeps a bistable range. With noise 0.3 on the RBM of the thesis's budget
+    # (1000 epochs of 1e-3; study rbm_seeds' gait_thesis_budget_noise0p3), over seeds 0-4: complete transitions
     # 10-13 frames walk -> run and 14-18 run -> walk, hysteresis 0.30-0.34, bistable
     # range agrees with the ramps, leap <= 0.3 (noise 0.25 also 5/5; 0.2 and 0.4 lose a
     # seed or two; 150 or more epochs lose the bistable range or a run -> walk).
+    # Departing from the thesis's 1000 epochs (our rate 1e-3) too, the RBM trains 3000 epochs
+    # at 3e-3, and the CRBM's history noise is 0.25 over its codes: over seeds 0-9 (study
+    # rbm_seeds) every claim holds on all ten, where the shorter training and noise 0.3
+    # leave three seeds that never complete run -> walk and one that takes 271 frames; run ->
+    # walk completes in 9-16 frames, walk -> run in 14-20, hysteresis 0.42-0.48. The run
+    # swings further (periodic amplitude 0.40-0.47 at its lowest channel, from 0.26-0.32) and
+    # the walk's lowest channel less far (0.60-0.88, from 0.72-0.88).
+    rbm:
+      epochs: 3000
+      learning_rate: 0.003
     crbm:
       hidden: 2
       learning_rate: 0.003
       epochs: 100
-      history_noise: 0.3
+      history_noise: 0.25
     scenarios:
       # each gait held 10 s from its own clip: the second half is the gait's steady cycle,
       # the reference of the complete transition (3 s of walk from the clip's start are
@@ -485,7 +514,7 @@ studies:
       walk_noise0p6_to_0p3: {experiments: [walk], crbm.history_noise: 0.6, crbm.history_noise_final: 0.3}
       walk_decay0p002: {experiments: [walk], crbm.weight_decay: 0.002}
       gait_decay0p002: {experiments: [walk_run], crbm.weight_decay: 0.002}
-      gait_noise0p25: {experiments: [walk_run], crbm.history_noise: 0.25}
+      gait_noise0p3: {experiments: [walk_run], crbm.history_noise: 0.3}
       gait_noise0p4_to_0p2: {experiments: [walk_run], crbm.history_noise: 0.4, crbm.history_noise_final: 0.2}
       gait_units3: {experiments: [walk_run], crbm.hidden: 3}
       bend_noise0p1: {experiments: [three_motions], crbm.history_noise: 0.1}
@@ -495,6 +524,21 @@ studies:
       bend_noise0p3_to_0p15: {experiments: [three_motions], crbm.history_noise: 0.3, crbm.history_noise_final: 0.15}
       bend_noise0p5_to_0: {experiments: [three_motions], crbm.history_noise: 0.5, crbm.history_noise_final: 0.0}
       bend_onset1p5: {experiments: [three_motions], generate.control_onset_seconds: 1.5}
+    seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  # The bottom RBM's training budget over seeds 0-9 (`snakemake study_rbm_seeds`): each variant
+  # retrains one experiment's RBM (and the CRBM on its codes) with a neighbour of the shipped
+  # budget, or with the thesis's (1000 epochs of 1e-3) and the CRBM shipped with it before.
+  rbm_seeds:
+    experiments: [walk, walk_root, walk_run]
+    variants:
+      walk_epochs3000_lr0p003: {experiments: [walk], rbm.epochs: 3000, rbm.learning_rate: 0.003}
+      root_epochs3000_lr0p003: {experiments: [walk_root], rbm.epochs: 3000, rbm.learning_rate: 0.003}
+      gait_epochs10000_lr0p003: {experiments: [walk_run], rbm.epochs: 10000, rbm.learning_rate: 0.003}
+      gait_noise0p3: {experiments: [walk_run], crbm.history_noise: 0.3}
+      walk_thesis_budget: {experiments: [walk], rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      root_thesis_budget: {experiments: [walk_root], rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      gait_thesis_budget_noise0p3: {experiments: [walk_run], rbm.epochs: 1000, rbm.learning_rate: 0.001,
+                                    crbm.history_noise: 0.3}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   # The generator in double precision beside the shipped float32 (`snakemake study_precision`):
   # the same models, every frame's products and states in float64.
@@ -516,33 +560,76 @@ studies:
     experiments: [walk, walk_run, three_motions]
     variants:
       thesis_walk: {experiments: [walk], generate.gibbs_iterations: 10, crbm.history_noise: 0.0,
-                    fill_in.observed: raw, fill_in.missing_state: encoded}
+                    rbm.epochs: 1000, rbm.learning_rate: 0.001, fill_in.observed: raw,
+                    fill_in.missing_state: encoded}
       thesis_gait: {experiments: [walk_run], crbm.hidden: 20, crbm.learning_rate: 0.001, crbm.epochs: 100,
-                    crbm.history_noise: 0.0}
+                    crbm.history_noise: 0.0, rbm.epochs: 1000, rbm.learning_rate: 0.001}
       thesis_bend: {experiments: [three_motions], crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
                     crbm.epochs: 100, crbm.cd_k: 1, generate.control_onset_seconds: 0.0}
     seeds: [0, 1, 2, 3, 4]
 
-  # The bottom RBM's Gaussian (`snakemake study_bottom_rbm`): unit variance on z-scored angles
-  # (the thesis; walk_root ships 0.5) against other visible stds (rbm.visible_std): what the
-  # RBM's round trip keeps of each gait's swing and of the feet, and what the closed loop then
-  # makes. Sharper visibles also sharpen the hidden codes the CRBM learns: walk_run's
-  # two control units no longer switch run -> walk, so its variants retune the CRBM's control
-  # size and history noise; the walk's, its history noise.
+  # The bottom RBM (`snakemake study_bottom_rbm`): its Gaussian and its training budget.
+  # The visible std (rbm.visible_std): unit variance on z-scored angles (the thesis) against
+  # sharper visibles, each at the thesis's budget of 1000 epochs at 1e-3 (set explicitly, so
+  # that these variants stay what they measure while walk, walk_root and walk_run ship a
+  # longer training): what the round trip keeps of each gait's swing and of the feet, and what
+  # the closed loop makes. Sharper visibles also sharpen the hidden codes the CRBM learns:
+  # walk_run's two control units no longer switch run -> walk, so its variants retune the
+  # CRBM's control size and history noise; the walk's, its history noise.
+  # The budget (rbm.epochs, rbm.learning_rate): at 1000 epochs of 1e-3 the RBM is still
+  # learning (its round trip improves with more), so longer and faster trainings, at each
+  # experiment's own std; the long_training_bend_* variants retune three_motions' CRBM on
+  # the longer-trained RBM. Study rbm_seeds takes the chosen budgets over seeds 0-9.
   bottom_rbm:
-    experiments: [walk, walk_root, walk_run]
+    experiments: [walk, walk_root, walk_run, three_motions]
     variants:
-      unit_variance: {experiments: [walk_root], rbm.visible_std: 1.0}
-      visible_std_0p5: {rbm.visible_std: 0.5}
-      visible_std_0p7: {rbm.visible_std: 0.7}
-      visible_std_0p5_units10_noise0p4: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 10, crbm.history_noise: 0.4}
-      visible_std_0p5_units3: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 3}
-      visible_std_0p5_units5: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 5}
-      visible_std_0p5_noise0p5: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.history_noise: 0.5}
-      visible_std_0p5_units10: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 10}
-      visible_std_0p5_units5_noise0p5: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 5, crbm.history_noise: 0.5}
-      visible_std_0p5_units20: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 20}
-      visible_std_0p5_walk_noise0p5: {experiments: [walk], rbm.visible_std: 0.5, crbm.history_noise: 0.5}
-      visible_std_0p5_walk_noise0p6: {experiments: [walk], rbm.visible_std: 0.5, crbm.history_noise: 0.6}
-      visible_std_0p5_root_noise0p4: {experiments: [walk_root], rbm.visible_std: 0.5, crbm.history_noise: 0.4}
+      thesis_budget: {rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      unit_variance: {experiments: [walk_root], rbm.visible_std: 1.0, rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      visible_std_0p5: {experiments: [walk, walk_root, walk_run], rbm.visible_std: 0.5, rbm.epochs: 1000,
+                        rbm.learning_rate: 0.001}
+      visible_std_0p7: {experiments: [walk, walk_root, walk_run], rbm.visible_std: 0.7, rbm.epochs: 1000,
+                        rbm.learning_rate: 0.001}
+      visible_std_0p5_units10_noise0p4: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 10,
+                                         crbm.history_noise: 0.4, rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      visible_std_0p5_units3: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 3, rbm.epochs: 1000,
+                               rbm.learning_rate: 0.001}
+      visible_std_0p5_units5: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 5, rbm.epochs: 1000,
+                               rbm.learning_rate: 0.001}
+      visible_std_0p5_noise0p5: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.history_noise: 0.5,
+                                 rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      visible_std_0p5_units10: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 10, rbm.epochs: 1000,
+                                rbm.learning_rate: 0.001}
+      visible_std_0p5_units5_noise0p5: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 5,
+                                        crbm.history_noise: 0.5, rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      visible_std_0p5_units20: {experiments: [walk_run], rbm.visible_std: 0.5, crbm.hidden: 20, rbm.epochs: 1000,
+                                rbm.learning_rate: 0.001}
+      visible_std_0p5_walk_noise0p5: {experiments: [walk], rbm.visible_std: 0.5, crbm.history_noise: 0.5,
+                                      rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      visible_std_0p5_walk_noise0p6: {experiments: [walk], rbm.visible_std: 0.5, crbm.history_noise: 0.6,
+                                      rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      visible_std_0p5_root_noise0p4: {experiments: [walk_root], rbm.visible_std: 0.5, crbm.history_noise: 0.4,
+                                      rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      rbm_epochs3000: {rbm.epochs: 3000, rbm.learning_rate: 0.001}
+      rbm_lr0p003: {rbm.epochs: 1000, rbm.learning_rate: 0.003}
+      long_training: {rbm.epochs: 3000, rbm.learning_rate: 0.003}
+      rbm_epochs3000_lr0p01: {rbm.epochs: 3000, rbm.learning_rate: 0.01}
+      rbm_epochs10000_lr0p003: {rbm.epochs: 10000, rbm.learning_rate: 0.003}
+      visible_std_0p5_long_training: {experiments: [walk, walk_run], rbm.visible_std: 0.5, rbm.epochs: 3000,
+                                      rbm.learning_rate: 0.003}
+      visible_std_0p3_long_training: {experiments: [walk, walk_root, walk_run], rbm.visible_std: 0.3,
+                                      rbm.epochs: 3000, rbm.learning_rate: 0.003}
+      visible_std_0p5_long_training_units5: {experiments: [walk_run], rbm.visible_std: 0.5, rbm.epochs: 3000,
+                                             rbm.learning_rate: 0.003, crbm.hidden: 5}
+      long_training_gait_noise0p25: {experiments: [walk_run], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+                                     crbm.history_noise: 0.25}
+      long_training_gait_noise0p35: {experiments: [walk_run], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+                                     crbm.history_noise: 0.35}
+      long_training_root_noise0p4: {experiments: [walk_root], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+                                    crbm.history_noise: 0.4}
+      long_training_bend_crbm_epochs1200: {experiments: [three_motions], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+                                           crbm.epochs: 1200}
+      long_training_bend_crbm_lr0p02: {experiments: [three_motions], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+                                       crbm.learning_rate: 0.02}
+      long_training_bend_noise0p1: {experiments: [three_motions], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+                                    crbm.history_noise: 0.1}
     seeds: [0, 1, 2, 3, 4]

@@ -212,6 +212,41 @@ def test_feet_of_the_training_walk_are_planted_and_of_its_treadmill_slide(cmu_ro
         F.foot_tracks(skeleton, channels, angles)
 
 
+def test_noise_on_the_leg_angles_alone_makes_planted_feet_slide(cmu_root, skeleton):
+    """The yardstick of foot-noise: per-frame noise of 0.1 degrees on the legs already slides the
+    training walk's planted feet faster; none leaves them as they are, bit for bit."""
+    from tdbn.motion.acclaim import read_amc
+    from tdbn.motion.root import ROOT_CHANNELS, root_velocity
+
+    motion = read_amc(cmu_root / "subjects" / "02" / "02_01.amc", skeleton)
+    joint_channels = skeleton.channels()
+    channels = [*joint_channels, *ROOT_CHANNELS]
+    angles = np.hstack([motion.angles(joint_channels)[::3], root_velocity(skeleton, motion.root[::3])])
+    legs = [k for k, name in enumerate(joint_channels) if name.split(".")[0] in
+            ("lfemur", "ltibia", "lfoot", "ltoes", "rfemur", "rtibia", "rfoot", "rtoes")]
+    clean = F.foot_slide_under_noise(skeleton, channels, angles, legs, 0.0, FPS, UNIT_M, np.random.default_rng(0))
+    assert clean == (1.0, F.foot_skating_share(F.foot_tracks(skeleton, channels, angles), FPS, UNIT_M))
+    ratios = [F.foot_slide_under_noise(skeleton, channels, angles, legs, std, FPS, UNIT_M,
+                                       np.random.default_rng(0))[0] for std in (0.1, 0.5)]
+    assert 1.1 < ratios[0] < ratios[1]
+    assert F.foot_slide_under_noise(skeleton, channels, angles, [], 0.5, FPS, UNIT_M,
+                                    np.random.default_rng(0))[0] == 1.0
+
+
+def test_foot_noise_prints_the_yardstick_of_a_root_cell_and_refuses_one_without_root(smoke_dag, capsys):
+    from tdbn.cli import main
+
+    results = smoke_dag / "results"
+    assert main(["foot-noise", str(results / "walk_root"), "--std", "0", "0.2", "--draws", "2"]) == 0
+    header, *rows = capsys.readouterr().out.strip().splitlines()
+    assert header.split() == ["std_degrees", "foot_slide_speed_ratio", "foot_skating_share"]
+    (std0, ratio0, _), (std1, ratio1, _) = [tuple(map(float, row.split())) for row in rows]
+    assert (std0, ratio0, std1) == (0.0, 1.0, 0.2) and ratio1 > 1.0
+    assert main(["foot-noise", str(results / "walk")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no root channels" in err[0] and "results/walk_root" in err[0]
+
+
 # ------------------------------------------------------------------ the bottom RBM
 
 

@@ -44,7 +44,9 @@ from tdbn.render.player import (
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config.yaml"
 STAGES = ("data", "hidden", "rbm", "crbm")
-TINY = {"defaults": {"rbm": {"epochs": 20}, "crbm": {"epochs": 5}}}
+# walk_run sets its own RBM epochs, which beat the defaults
+TINY = {"defaults": {"rbm": {"epochs": 20}, "crbm": {"epochs": 5}},
+        "experiments": {"walk_run": {"rbm": {"epochs": 20}}}}
 
 
 # ----------------------------------------------------------------------------- fixtures

@@ -5,21 +5,25 @@
 defaults:
   rbm: {epochs: 20}
   crbm: {epochs: 5}
-# walk_run and three_motions set their own CRBM epochs (300, 600), which beat the defaults
+# an experiment's own epochs beat the defaults: walk, walk_root and walk_run set their RBM's,
+# walk_run and three_motions their CRBM's
 experiments:
   walk:
+    rbm: {epochs: 20}
     scenarios:
       walk_long: {seconds: 5}
       walk_held: {seconds: 2}
       perturbed: {runs: 8, seconds: 1}
       left_leg_shift: {seconds: 4}
   walk_root:
+    rbm: {epochs: 20}
     scenarios:
       walk_long: {seconds: 5}
       walk_held: {seconds: 2}
       perturbed: {runs: 8, seconds: 1}
       left_leg_shift: {seconds: 4}
   walk_run:
+    rbm: {epochs: 20}
     crbm: {epochs: 5}
     scenarios:
       walk_held: {schedule: [{hold: walk, seconds: 1}]}

@@ -18,6 +18,9 @@ it departs from it:
   (``calculate_skating_ratio``; Karunratanakul et al., ICCV 2023), with its metre
   thresholds in the skeleton's units.
 * :func:`rbm_roundtrip`: frames encoded and decoded by a bottom RBM in mean field.
+* :func:`foot_slide_under_noise`: how far per-frame noise on some angles alone moves the
+  slide speed and the skating share (a yardstick for the foot measures, not a measure of
+  a model).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import numpy as np
 __all__ = [
     "CONTACT_HEIGHT_M", "GROUND_WINDOW_S", "HARMONICS", "MIN_PERIODIC_STD_DEGREES", "SKATE_SPEED_M_S",
     "SKATE_WINDOW_S", "FootTracks", "foot_contact", "foot_tracks", "foot_skating_share", "foot_slide_speeds",
+    "foot_slide_under_noise",
     "metres_per_unit", "npss", "periodic_amplitude", "periodic_amplitude_ratio", "power_spectrum",
     "power_spectrum_entropy", "power_spectrum_kl", "rbm_roundtrip", "steady_half", "windows",
 ]
@@ -355,3 +359,23 @@ def rbm_roundtrip(rbm, normalized_td: np.ndarray) -> np.ndarray:
     (``rbm`` has ``transform`` and ``decode``, as :class:`tdbn.models.trained.TrainedRBM`).
     What the bottom layer alone loses of the motion, before any dynamics."""
     return np.asarray(rbm.decode(rbm.transform(np.asarray(normalized_td, dtype=float))))
+
+
+def foot_slide_under_noise(skeleton, channels, angles_tc: np.ndarray, columns, std_degrees: float, fps: float,
+                           unit_m: float, rng: np.random.Generator) -> tuple[float, float]:
+    """A motion's feet with independent Gaussian noise of ``std_degrees`` on the angle
+    ``columns`` of every frame (the root left as it is): the slide speed ratio of the worse
+    foot over the clean motion's (as ``foot_slide_speed_ratio``) and the skating share.
+
+    The per-frame error of a model without a temporal term at the bottom (the RBM's round
+    trip) is of this kind: the yardstick says how small such an error must be for a slide
+    target. ``std_degrees = 0`` gives the clean motion: ratio 1.
+    """
+    angles_tc = np.asarray(angles_tc, dtype=float)
+    clean = foot_slide_speeds(foot_tracks(skeleton, channels, angles_tc), fps, unit_m)
+    noisy_tc = angles_tc.copy()
+    columns = np.asarray(columns, dtype=int)
+    noisy_tc[:, columns] += rng.normal(0.0, std_degrees, (len(angles_tc), len(columns))) if std_degrees > 0 else 0.0
+    tracks = foot_tracks(skeleton, channels, noisy_tc)
+    ratio = float(np.max(foot_slide_speeds(tracks, fps, unit_m) / clean))
+    return ratio, foot_skating_share(tracks, fps, unit_m)

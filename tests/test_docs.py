@@ -368,7 +368,7 @@ def test_the_check_fails_on_a_tampered_number_or_a_typed_table(docs_run):
     workdir, config = docs_run
     text = (workdir / "docs" / "results.md").read_text()
     own = pd.read_csv(workdir / "results/walk/metrics/summary.csv", dtype={"target": str})
-    row = own[own["target"].notna()].iloc[0]
+    row = own[own["target"].notna() & own["value"].notna()].iloc[0]  # a number to tamper with (not "–")
     line = next(line for line in text.splitlines() if line.startswith(f"| `{row.metric}` |"))
     cells = split_row(line)
     cells[2] = cells[2].replace(format_number(row.value), format_number(row.value * 1.5 + 1))

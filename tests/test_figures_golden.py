@@ -190,7 +190,7 @@ def test_one_colour_changed_fails(name, contexts, tmp_path):
 # axis range; for fig5_8 the frame is the top of one bar (its run's highest PC 1).
 DATA_CHANGES = {
     "fig5_1": ("walk_long", 0, 60, "ltibia.rx", 10.0),
-    "fig5_2": ("perturbed", 3, 40, "pc1", 0.2),
+    "fig5_2": ("perturbed", 3, 8, "pc1", 0.2),  # before the run reaches the cycle, drawn over it
     "fig5_3": ("left_leg_shift", 0, 110, "ltibia.rx", 10.0),
     "fig5_4": ("left_leg_shift", 0, 150, "lfemur.rx", 3.0),
     "fig5_5": ("walk_to_run", 0, 130, "rtibia.rx", 10.0),

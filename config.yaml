@@ -26,7 +26,7 @@ defaults:
     # Both trainings run in single precision (the stored models are float64). The random
     # stream is float64's, so the models differ from a float64 training by rounding only:
     # study `training_precision` trains float64 beside it on seeds 0-4, and none of the
-    # 205 claims with a target changes its verdict. The RBM trains about 1.4x and the
+    # 215 claims with a target changes its verdict. The RBM trains about 1.4x and the
     # CRBM about 1.7x faster (`python -m tdbn bench`).
     precision: float32
   crbm:

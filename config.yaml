@@ -99,8 +99,8 @@ experiments:
       scheme: none
     # Departs from the thesis (which adds no noise): Gaussian noise of std 0.4 on the
     # CRBM's past states during training only (crbm.history_noise, clipped to [0, 1]: a
-    # denoising history) widens the walk cycle's basin. Perturbed walks back within 2 s over
-    # seeds 0-4: 100/100/52/100/100 of 100 (without it: 100/97/98/79/83); period 0.94-0.99
+    # denoising history) widens the walk cycle's basin. On the RBM of the thesis's budget (study
+    # rbm_seeds' walk_thesis_budget), perturbed walks back within 2 s over seeds 0-4: 100/100/52/100/100 of 100 (without it: 100/97/98/79/83); period 0.94-0.99
     # of training. Seed 2's model grows a second attractor 0.59 from the walk cycle that 48
     # of its runs end on. Std 0.2/0.3/0.35 leave 2-3 seeds under 95, 0.45/0.5/0.55 only
     # seed 2 (46/33/25), 0.6 brings all 100 back on every seed but slows seed 2's period to

@@ -72,10 +72,12 @@ def foot_noise_table(cell, stds, parts: str = "legs", draws: int = 5, seed: int 
     skeleton = read_skeleton(skeleton_path(data))
     fps, unit_m = float(data.attrs["fps"]), fidelity.metres_per_unit(skeleton.units["length"])
     angles = np.asarray(data["angles"], dtype=float)
+    clean = fidelity.foot_slide_speeds(fidelity.foot_tracks(skeleton, channels, angles), fps, unit_m)
     rng = np.random.default_rng(seed)
     rows = []
     for std in stds:
-        draws_out = [fidelity.foot_slide_under_noise(skeleton, channels, angles, columns, std, fps, unit_m, rng)
+        draws_out = [fidelity.foot_slide_under_noise(skeleton, channels, angles, columns, std, fps, unit_m, rng,
+                                                     clean_speeds=clean)
                      for _ in range(draws if std > 0 else 1)]
         ratio, share = np.mean(draws_out, axis=0)
         rows.append({"std_degrees": float(std), "foot_slide_speed_ratio": float(ratio),

@@ -362,20 +362,23 @@ def rbm_roundtrip(rbm, normalized_td: np.ndarray) -> np.ndarray:
 
 
 def foot_slide_under_noise(skeleton, channels, angles_tc: np.ndarray, columns, std_degrees: float, fps: float,
-                           unit_m: float, rng: np.random.Generator) -> tuple[float, float]:
+                           unit_m: float, rng: np.random.Generator,
+                           clean_speeds: np.ndarray | None = None) -> tuple[float, float]:
     """A motion's feet with independent Gaussian noise of ``std_degrees`` on the angle
     ``columns`` of every frame (the root left as it is): the slide speed ratio of the worse
     foot over the clean motion's (as ``foot_slide_speed_ratio``) and the skating share.
 
     The per-frame error of a model without a temporal term at the bottom (the RBM's round
     trip) is of this kind: the yardstick says how small such an error must be for a slide
-    target. ``std_degrees = 0`` gives the clean motion: ratio 1.
+    target. ``std_degrees = 0`` gives the clean motion: ratio 1. ``clean_speeds``: the clean
+    motion's :func:`foot_slide_speeds`, when the caller has them (many draws of one motion).
     """
     angles_tc = np.asarray(angles_tc, dtype=float)
-    clean = foot_slide_speeds(foot_tracks(skeleton, channels, angles_tc), fps, unit_m)
+    if clean_speeds is None:
+        clean_speeds = foot_slide_speeds(foot_tracks(skeleton, channels, angles_tc), fps, unit_m)
     noisy_tc = angles_tc.copy()
     columns = np.asarray(columns, dtype=int)
     noisy_tc[:, columns] += rng.normal(0.0, std_degrees, (len(angles_tc), len(columns))) if std_degrees > 0 else 0.0
     tracks = foot_tracks(skeleton, channels, noisy_tc)
-    ratio = float(np.max(foot_slide_speeds(tracks, fps, unit_m) / clean))
+    ratio = float(np.max(foot_slide_speeds(tracks, fps, unit_m) / clean_speeds))
     return ratio, foot_skating_share(tracks, fps, unit_m)

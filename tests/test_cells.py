@@ -124,3 +124,34 @@ def test_a_relative_cell_folder_gives_relative_paths(tmp_path, monkeypatch, sect
     assert experiment_paths("results/walk")["crbm"] == Path("results/walk/crbm.h5")
     monkeypatch.chdir(tmp_path / "results")
     assert artifacts.cell_artefacts("walk")["data.h5"] == tmp_path.resolve() / "results/walk/data.h5"
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--configfile", "nope.yaml"], "error: nope.yaml: cannot read the config file (No such file or directory)"),
+    (["--configfile", str(REPO / "config.yaml"), "--directory", "elsewhere"], "error: --directory elsewhere: no results/ folder here; give the project folder"),
+])
+def test_stale_names_a_missing_config_or_results_folder_in_one_line(tmp_path, arguments, message):
+    result = subprocess.run([sys.executable, "-m", "tdbn", "stale", *arguments], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=120)
+    assert (result.returncode, result.stdout, result.stderr) == (1, "", message + "\n")
+
+
+def test_stale_finds_an_artefact_of_other_settings_and_what_reads_it(tmp_path, sections):
+    """A cell's crbm.h5 stamped with another stage key is stale, and so is its metrics folder;
+    an artefact stamped with its own key is not, and a missing one is not stale itself."""
+    import h5py
+
+    from tdbn.experiments.cells import stage_keys, stale_artefacts
+
+    walk = {"walk": sections["walk"]}
+    keys = stage_keys(sections["walk"])
+    cell = tmp_path / "results" / "walk"
+    (cell / "metrics").mkdir(parents=True)
+    for name, key in (("data.h5", keys["data.h5"]), ("rbm.h5", keys["rbm.h5"]), ("crbm.h5", "another key")):
+        with h5py.File(cell / name, "w") as handle:
+            handle.attrs["settings_sha256"] = key
+    assert stale_artefacts(walk, tmp_path) == {
+        cell / "crbm.h5": "built with other settings",
+        cell / "metrics": f"reads {cell / 'crbm.h5'}, stale"}
+    (cell / "crbm.h5").unlink()
+    assert stale_artefacts(walk, tmp_path) == {cell / "metrics": f"reads {cell / 'hidden.h5'}, not built"}

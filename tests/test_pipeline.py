@@ -215,6 +215,39 @@ def test_a_setting_reruns_only_the_stages_it_makes(smoke_runs, cmu_root, tmp_pat
         "train_rbm": 1, "encode": 1, "train_crbm": 1, "generate": 7, "analyse": 1}
 
 
+def test_stale_lists_what_a_setting_changed_in_copied_results_and_remove_lets_snakemake_rebuild_it(
+        smoke_dag, cmu_root, tmp_path):
+    """Results copied from another checkout have no Snakemake metadata, so its params trigger
+    cannot see a changed setting: `tdbn stale` finds the files by their settings_sha256."""
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(smoke_dag / "results", copy / "results", symlinks=True)
+    overlay = tmp_path / "overlay.yaml"
+    overlay.write_text(yaml.safe_dump({"experiments": {"three_motions": {"crbm": {"epochs": 6}}}}))
+
+    def stale(*overlays: Path, remove: bool = False) -> list[str]:
+        result = subprocess.run(
+            [sys.executable, "-m", "tdbn", "stale", "--configfile", str(REPO / "config.yaml"), str(SMOKE),
+             *map(str, overlays), "--directory", str(copy), *(["--remove"] if remove else [])],
+            capture_output=True, text=True, timeout=300, check=True)
+        return result.stdout.splitlines()
+
+    assert stale() == ["no stale result files: every artefact present matches the config"]
+    lines = stale(overlay)
+    cell = copy / "results" / "three_motions"
+    scenarios = smoke_config()["experiments"]["three_motions"]["scenarios"]
+    expected = {cell / "crbm.h5", cell / "metrics", *(cell / "generated" / f"{s}.h5" for s in scenarios)}
+    assert {Path(line.split(": ")[0]) for line in lines[:-1]} == expected
+    assert lines[-1].startswith(f"{len(expected)} stale result files")
+    assert stale(overlay, remove=True)[-1].startswith(f"removed {len(expected)}")
+    assert not any(path.exists() for path in expected)
+    assert (cell / "rbm.h5").exists() and (copy / "results" / "walk" / "metrics").exists()
+    assert planned_jobs(copy, cmu_root, "results/three_motions/metrics", {
+        "experiments": {"three_motions": {"crbm": {"epochs": 6}}}}, tmp_path) == {
+        "train_crbm": 1, "generate": len(scenarios), "analyse": 1}
+
+
 def test_different_seeds_give_different_weights(smoke_runs, cmu_root, tmp_path):
     snakemake(tmp_path, cmu_root, "results/walk/crbm.h5", config=("seed=1",))
     ours = artifacts.read_artifact(smoke_runs[0] / "results/walk/rbm.h5", "rbm")

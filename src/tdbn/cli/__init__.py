@@ -2,7 +2,7 @@
 
 Inspection and conversion commands (``validate``, ``positions``, ``inspect``,
 ``export``, ``play``, ``bench``, ``fill``, ``fill-table``, ``study-tables``, ``study-figure``,
-``docs``, ``foot-noise``) and one command per pipeline stage, which the
+``docs``, ``foot-noise``, ``stale``) and one command per pipeline stage, which the
 Snakemake rules call with the experiment's config section as JSON
 (``--section``). Errors the user can act on (bad input files, bad config, a
 diverging training run) are printed as one ``error:`` line, exit status 1.
@@ -77,6 +77,7 @@ _COMMAND_MODULES = {
     "play": ("player", "add_play"),
     "fill": ("fill", "add_fill"), "fill-table": ("fill", "add_fill_table"),
     "docs": ("docs", "add_docs"), "foot-noise": ("feet", "add_foot_noise"),
+    "stale": ("stale", "add_stale"),
 }
 
 

@@ -196,3 +196,68 @@ def cell_record(cell: str, section: dict[str, Any], owners: dict[str, dict[str, 
     return {"study": labels.get("study"), "variant": labels.get("variant", SHIPPED), "seed": section["seed"],
             "experiment": section["experiment"], "overrides": labels.get("overrides", {}),
             "folder": f"results/{cell}", "artefacts": artefacts}
+
+
+def _stored_key(path: Path) -> str | None:
+    import h5py
+
+    with h5py.File(path, "r") as handle:
+        value = handle.attrs.get("settings_sha256")
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def _reads(name: str, artefacts: Iterable[str]) -> list[str]:
+    """The HDF5 artefacts of a cell that its output ``name``, one that stores no stage key,
+    is computed from: a filled file from the model (or data.h5 alone, for a method that
+    runs none), the metrics from every model and generated file, the fill-in table and its
+    figure from the filled files."""
+    if name.startswith("fill/") and name.endswith(".h5"):
+        method = name.rsplit("/", 1)[1].removesuffix(".h5")
+        return ["data.h5", *(a for a in MODEL_FILES + ("hidden.h5",) if method in MODEL_FILL_METHODS and a in artefacts)]
+    if name == "metrics":
+        return [a for a in artefacts if a.endswith(".h5") and not a.startswith("fill/")]
+    return [a for a in artefacts if a == "data.h5" or a.startswith("fill/") and a.endswith(".h5")]
+
+
+def _unstamped(artefacts: Iterable[str]) -> list[str]:
+    """The outputs that store no stage key, each after the ones it reads: the filled files
+    (the fill command also runs outside the DAG), the metrics folder, the fill-in table."""
+    names = list(artefacts)
+    return ([a for a in names if a.startswith("fill/") and a.endswith(".h5")]
+            + [a for a in names if a in ("metrics", FILL_TABLE, FILL_FIGURE)])
+
+
+def stale_artefacts(sections: dict[str, dict[str, Any]], root: str | Path = ".") -> dict[Path, str]:
+    """Result files built with other settings than ``sections`` (:func:`all_sections`) ask
+    for: path -> why.
+
+    A stage's HDF5 artefact is stale when the ``settings_sha256`` it stores is not its
+    stage key now. The outputs that store no key (:func:`_unstamped`) are stale when a file
+    they are computed from is stale or not built yet. Snakemake's own rerun triggers miss
+    these when its metadata is absent (results copied from another checkout) or when run
+    with ``--rerun-triggers mtime``; a change of the fill-in settings alone, which no filled
+    file records, is left to Snakemake's params trigger.
+    """
+    keys = {cell: stage_keys(section) for cell, section in sections.items()}
+    owners = artefact_owners(sections, keys)
+    stale: dict[Path, str] = {}
+    for cell, artefacts in owners.items():
+        unstamped = set(_unstamped(artefacts))
+        for name, owner in artefacts.items():
+            path = Path(root, "results", owner, name)
+            if owner == cell and name.endswith(".h5") and name not in unstamped and path.exists():
+                stored = _stored_key(path)
+                if stored != keys[cell][name]:
+                    stale[path] = "built with other settings" if stored else "stores no settings_sha256"
+    for cell, artefacts in owners.items():
+        for name in _unstamped(artefacts):
+            path = Path(root, "results", artefacts[name], name)
+            if not path.exists() or path in stale:
+                continue
+            sources = [Path(root, "results", artefacts[source], source) for source in _reads(name, artefacts)]
+            # a stale source is named before one not built yet: it is the change that made this stale
+            changed = [source for source in sources if source in stale]
+            missing = [source for source in sources if not source.exists()]
+            if changed or missing:
+                stale[path] = f"reads {changed[0]}, stale" if changed else f"reads {missing[0]}, not built"
+    return stale

@@ -633,3 +633,31 @@ studies:
       long_training_bend_noise0p1: {experiments: [three_motions], rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                     crbm.history_noise: 0.1}
     seeds: [0, 1, 2, 3, 4]
+
+  # More hidden units where the fidelity targets miss (`snakemake study_part_units`): the legs
+  # (walk_root's feet; walk's right leg filled in) and the arms (walk_run's run, whose lowest
+  # periodic amplitudes are the hands and thumbs), at each experiment's shipped budget, against
+  # the thesis's 30 units per part. rbm.hidden_of_part sets the parts it names.
+  part_units:
+    experiments: [walk, walk_root, walk_run]
+    variants:
+      legs60: {experiments: [walk, walk_root], rbm.hidden_of_part: {left_leg: 60, right_leg: 60}}
+      legs90: {experiments: [walk, walk_root], rbm.hidden_of_part: {left_leg: 90, right_leg: 90}}
+      arms60: {experiments: [walk_run], rbm.hidden_of_part: {left_arm: 60, right_arm: 60}}
+      hidden60: {rbm.hidden_per_part: 60}
+    seeds: [0, 1, 2, 3, 4]
+
+  # three_motions' trade (`snakemake study_bend_budget`): at the thesis's RBM budget the bend
+  # is reached and the walk held 10 s dies down; on the longer-trained RBM (bottom_rbm's
+  # long_training) the walk holds and the bend stays shallow. Budgets between the two, and on
+  # the longer-trained RBM a stepped control, more control units and a longer history.
+  bend_budget:
+    experiments: [three_motions]
+    variants:
+      rbm_epochs1500: {rbm.epochs: 1500}
+      rbm_epochs2000: {rbm.epochs: 2000}
+      long_training_step: {rbm.epochs: 3000, rbm.learning_rate: 0.003, generate.control_onset_seconds: 0.0}
+      long_training_units6: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 6}
+      long_training_units15: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 15}
+      long_training_order12: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.order: 12}
+    seeds: [0, 1, 2, 3, 4]

@@ -52,6 +52,19 @@ def test_block_mask_connects_each_visible_only_to_its_part():
     assert all(len(set(part[mask[:, j]])) == 1 for j in range(12))
 
 
+def test_block_mask_gives_each_part_its_own_count_in_part_order():
+    part = np.array([0, 1, 1, 2])
+    mask = block_mask(part, [2, 3, 1])
+    assert mask.shape == (4, 6)
+    np.testing.assert_array_equal(mask.sum(axis=0), [1, 1, 2, 2, 2, 1])  # part 1 has two visibles
+    np.testing.assert_array_equal(mask[0], [1, 1, 0, 0, 0, 0])
+    np.testing.assert_array_equal(mask[3], [0, 0, 0, 0, 0, 1])
+    with pytest.raises(ValueError, match="one per part"):
+        block_mask(part, [2, 3])
+    with pytest.raises(ValueError, match="one per part"):
+        block_mask(part, [2, 0, 1])
+
+
 def test_block_mask_rejects_bad_parts():
     with pytest.raises(ValueError):
         block_mask(np.array([0, 3]), 2, n_parts=3)

@@ -13,6 +13,11 @@ $defs:
     additionalProperties: false
     properties:
       hidden_per_part: {type: integer, minimum: 1}
+      hidden_of_part:
+        type: object
+        description: "hidden units of the parts it names, the others keeping hidden_per_part (absent: every part hidden_per_part, the thesis)"
+        propertyNames: {enum: [left_leg, right_leg, left_arm, right_arm, trunk]}
+        additionalProperties: {type: integer, minimum: 1}
       mask: {enum: [block, dense], default: block, description: "block: each part's angles see only its hidden units (the thesis); dense: fully connected"}
       learning_rate: {type: number, exclusiveMinimum: 0}
       momentum: {type: number, minimum: 0, maximum: 1}

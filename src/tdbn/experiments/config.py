@@ -442,10 +442,16 @@ def _gb(n_bytes: float) -> str:
     return f"{n_bytes / 1e9:.3g} GB"
 
 
-def _check_sizes(section: dict[str, Any]) -> None:
-    from tdbn.motion.dataset import PARTS
+def hidden_units_of_parts(rbm: dict[str, Any]) -> list[int]:
+    """The bottom RBM's hidden units of each part of :data:`tdbn.motion.parts.PARTS`, in
+    order: ``rbm.hidden_of_part``'s count where it names the part, else ``rbm.hidden_per_part``."""
+    from tdbn.motion.parts import PARTS
 
-    hidden = len(PARTS) * section["rbm"]["hidden_per_part"]
+    return [int((rbm.get("hidden_of_part") or {}).get(part, rbm["hidden_per_part"])) for part in PARTS]
+
+
+def _check_sizes(section: dict[str, Any]) -> None:
+    hidden = sum(hidden_units_of_parts(section["rbm"]))
     order = section["crbm"]["order"]
     crbm_bytes = 3 * 8 * order * hidden * hidden
     if crbm_bytes > MAX_ARRAY_BYTES:

@@ -21,7 +21,8 @@ import numpy as np
 
 from tdbn import artifacts
 from tdbn.errors import TrainingDivergedError
-from tdbn.experiments.config import MIN_TRAINING_WINDOWS, TDBN_MODELS, check_section, control_units, model_of, setting_error
+from tdbn.experiments.config import MIN_TRAINING_WINDOWS, TDBN_MODELS, check_section, control_units, hidden_units_of_parts,
+                                      model_of, setting_error
 from tdbn.motion.dataset import PARTS, DatasetError, build_dataset
 from tdbn.files import atomic_directory, atomic_output
 from tdbn.models.generator import Generator, generator_order
@@ -170,7 +171,7 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
 
     data = artifacts.read_artifact(data_path, "data")
     spec = section["rbm"]
-    mask = block_mask(data["part"], spec["hidden_per_part"], n_parts=len(PARTS))
+    mask = block_mask(data["part"], hidden_units_of_parts(spec), n_parts=len(PARTS))
     if spec["mask"] == "dense":  # the ablation: every angle sees every hidden unit
         mask = np.ones_like(mask)
     settings = CDSettings(n_hidden=mask.shape[1], random_state=stage_seed(section, "rbm"), verbose=True,
@@ -408,8 +409,8 @@ def generate_runs(section: dict[str, Any], scenario: str, data: artifacts.Artifa
         # the part's units of the state: its hidden units (the TDBN's models) or its angle channels
         units = np.zeros(states.shape[1], bool)
         if model_of(section) in TDBN_MODELS:
-            units[: len(PARTS) * section["rbm"]["hidden_per_part"]] = np.repeat(
-                np.arange(len(PARTS)) == PARTS.index(replay["part"]), section["rbm"]["hidden_per_part"])
+            counts = hidden_units_of_parts(section["rbm"])
+            units[: sum(counts)] = np.repeat(np.arange(len(PARTS)) == PARTS.index(replay["part"]), counts)
         else:
             units[: len(data["part"])] = data["part"] == PARTS.index(replay["part"])
         part_mask = units

@@ -68,33 +68,36 @@ def check_hyperparameters(model, integers: dict[str, int], reals=("learning_rate
             raise ValueError(f"{name} must be a real number, got {value!r}")
 
 
-def block_mask(part_of_visible, hidden_per_part: int, n_parts: int | None = None) -> np.ndarray:
+def block_mask(part_of_visible, hidden_per_part, n_parts: int | None = None) -> np.ndarray:
     """Block connectivity mask: visible unit ``i`` sees only the hidden units of its part.
 
     Parameters
     ----------
     part_of_visible : array of int, shape (n_visible,)
         Body part ``0..P-1`` of every visible unit.
-    hidden_per_part : int
-        Hidden units per part; part ``p`` owns hidden units
-        ``p * hidden_per_part ... (p + 1) * hidden_per_part - 1``.
+    hidden_per_part : int or sequence of int, length P
+        Hidden units per part, the same for every part or one count per part; the
+        hidden units are the parts' blocks in order (with an int ``n``, part ``p`` owns
+        ``p * n ... (p + 1) * n - 1``).
     n_parts : int, optional
         Number of parts ``P``; defaults to ``max(part_of_visible) + 1``.
 
     Returns
     -------
-    mask : bool array, shape (n_visible, P * hidden_per_part)
+    mask : bool array, shape (n_visible, sum of the parts' hidden units)
     """
     part = np.asarray(part_of_visible)
     if part.ndim != 1 or not np.issubdtype(part.dtype, np.integer):
         raise ValueError("part_of_visible must be a 1-D integer array")
-    if hidden_per_part < 1:
-        raise ValueError("hidden_per_part must be >= 1")
     if n_parts is None:
         n_parts = int(part.max()) + 1 if part.size else 0
+    counts = np.broadcast_to(np.asarray(hidden_per_part), (n_parts,)) if np.ndim(hidden_per_part) == 0 \
+        else np.asarray(hidden_per_part)
+    if counts.shape != (n_parts,) or not np.issubdtype(counts.dtype, np.integer) or (counts < 1).any():
+        raise ValueError(f"hidden_per_part must be an integer >= 1 or {n_parts} of them, one per part")
     if part.size and (part.min() < 0 or part.max() >= n_parts):
         raise ValueError(f"parts must lie in 0..{n_parts - 1}")
-    part_of_hidden = np.repeat(np.arange(n_parts), hidden_per_part)
+    part_of_hidden = np.repeat(np.arange(n_parts), counts)
     return part[:, None] == part_of_hidden[None, :]
 
 

@@ -21,8 +21,8 @@ import numpy as np
 
 from tdbn import artifacts
 from tdbn.errors import TrainingDivergedError
-from tdbn.experiments.config import MIN_TRAINING_WINDOWS, TDBN_MODELS, check_section, control_units, hidden_units_of_parts,
-                                      model_of, setting_error
+from tdbn.experiments.config import (MIN_TRAINING_WINDOWS, TDBN_MODELS, check_section, control_units,
+                                     hidden_units_of_parts, model_of, setting_error)
 from tdbn.motion.dataset import PARTS, DatasetError, build_dataset
 from tdbn.files import atomic_directory, atomic_output
 from tdbn.models.generator import Generator, generator_order

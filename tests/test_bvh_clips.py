@@ -9,6 +9,7 @@ line, and nothing is written.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -174,3 +175,18 @@ def test_a_rate_the_model_fps_does_not_divide_is_one_error(clip_file, tmp_path):
                                           r"not divide"):
         check_section(bvh_section(path))
     check_section(bvh_section(path, fps=30.0))  # at its own rate, every frame
+
+
+def test_the_default_target_with_the_bvh_overlay_asks_only_bvh_exports_of_walk_bvh(tmp_path, cmu_root):
+    """`snakemake --configfile config.yaml overlays/bvh.yaml` (and `docs` over it) plans the
+    BVH exports of walk_bvh, which has no AMC to write."""
+    result = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-n", "all", "-s", str(REPO / "Snakefile"), "-d", str(tmp_path),
+         "--cores", "1", "--configfile", str(REPO / "config.yaml"), str(REPO / "overlays" / "bvh.yaml")],
+        env={**os.environ, "TDBN_CMU_ROOT": str(cmu_root)}, capture_output=True, text=True,
+        timeout=600)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    planned = result.stdout + result.stderr
+    assert "results/walk_bvh/export/walk_long.bvh" in planned
+    assert "results/walk_bvh/export/walk_long.amc" not in planned
+    assert "results/walk/export/walk_long.amc" in planned

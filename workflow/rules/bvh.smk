@@ -25,7 +25,7 @@ rule suite_bvh:
 rule blender_bvh:
     input:
         bvh="results/bvh/{subject}_{trial}_tdbn.bvh",
-        script="workflow/scripts/blender_bvh.py",
+        script=workflow.source_path("../scripts/blender_bvh.py"),
     output:
         bvh="results/bvh/{subject}_{trial}_blender.bvh",
         provenance="results/bvh/{subject}_{trial}_blender.json",

@@ -185,16 +185,18 @@ def cell_outputs(cell):
     """What the default DAG makes in a default experiment's own folder besides the stage
     artefacts, by name under it: the figures its scenarios make (the periodic amplitudes'
     where it has a scenario of the fidelity analysis), an animation and the exports of
-    every scenario (none for a study cell)."""
+    every scenario: AMC (with its ASF) and BVH, or BVH alone for an experiment learnt from
+    BVH files (export_motion_bvh); none for a study cell."""
     if cell not in EXPERIMENTS:
         return []
     scenarios = SECTIONS[cell]["scenarios"]
     amplitude = ["figures/periodic_amplitude.png"] if "fidelity" in analyses_for(scenarios) else []
+    suffixes = ("bvh",) if is_bvh(cell) else ("amc", "asf", "bvh")
     return (
         [f"figures/{figure}.png" for figure in figure_names(scenarios)]
         + amplitude
         + [f"animations/{scenario}.gif" for scenario in scenarios]
-        + [f"export/{scenario}.{suffix}" for scenario in scenarios for suffix in ("amc", "asf", "bvh")]
+        + [f"export/{scenario}.{suffix}" for scenario in scenarios for suffix in suffixes]
     )
 
 

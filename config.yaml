@@ -367,7 +367,9 @@ experiments:
     # or with the onset did better. Its held walk dies down (claim walk_held_stays_walk);
     # history noise trades the bend for it (study crbm_seeds, its bend_* variants): a constant
     # noise keeps the walk held 10 s a walk and loses the bend from most phases, a noise
-    # annealed to none keeps the bend and loses the walk, so the shipped CRBM has none.
+    # annealed to none keeps the bend and loses the walk, so the shipped CRBM has none. A
+    # longer-trained bottom RBM makes the same trade (studies bottom_rbm and bend_budget), so
+    # three_motions keeps the thesis's RBM budget.
     generate:
       control_onset_seconds: 1.0
     scenarios:
@@ -637,7 +639,10 @@ studies:
   # More hidden units where the fidelity targets miss (`snakemake study_part_units`): the legs
   # (walk_root's feet; walk's right leg filled in) and the arms (walk_run's run, whose lowest
   # periodic amplitudes are the hands and thumbs), at each experiment's shipped budget, against
-  # the thesis's 30 units per part. rbm.hidden_of_part sets the parts it names.
+  # the thesis's 30 units per part. rbm.hidden_of_part sets the parts it names. Capacity is
+  # not what these targets miss: the RBM's round trip slides the feet as far with 60 or 90
+  # units per leg, the run's hands swing as little with 60 per arm, and the right leg's
+  # fill-in moves by a fraction of a degree (docs/studies.md); the shipped RBM keeps 30.
   part_units:
     experiments: [walk, walk_root, walk_run]
     variants:
@@ -650,7 +655,9 @@ studies:
   # three_motions' trade (`snakemake study_bend_budget`): at the thesis's RBM budget the bend
   # is reached and the walk held 10 s dies down; on the longer-trained RBM (bottom_rbm's
   # long_training) the walk holds and the bend stays shallow. Budgets between the two, and on
-  # the longer-trained RBM a stepped control, more control units and a longer history.
+  # the longer-trained RBM a stepped control, more control units and a longer history. None
+  # keeps both: the walk holds on the longer budgets and the bend is then reached from
+  # almost no phase (docs/studies.md), so three_motions keeps the thesis's budget.
   bend_budget:
     experiments: [three_motions]
     variants:

@@ -634,6 +634,11 @@ studies:
                                        crbm.learning_rate: 0.02}
       long_training_bend_noise0p1: {experiments: [three_motions], rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                     crbm.history_noise: 0.1}
+      # CD-5 instead of CD-1, at each experiment's shipped budget: a gradient nearer the
+      # likelihood's, for the round trip's feet and swing and for three_motions' trade. It
+      # meets none of those targets and costs walk_root's swing, walk_run's run -> walk and
+      # three_motions' bend (docs/studies.md), so the shipped RBMs keep CD-1.
+      rbm_cd5: {experiments: [walk_root, walk_run, three_motions], rbm.cd_k: 5}
     seeds: [0, 1, 2, 3, 4]
 
   # More hidden units where the fidelity targets miss (`snakemake study_part_units`): the legs

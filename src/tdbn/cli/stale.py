@@ -29,11 +29,10 @@ def add_stale(subparsers) -> argparse.ArgumentParser:
 
 
 def run_stale(args: argparse.Namespace) -> int:
+    from tdbn.errors import ArtifactError
     from tdbn.experiments.cells import stale_artefacts
     from tdbn.experiments.config import load_config_files
     from tdbn.experiments.studies import all_sections
-
-    from tdbn.errors import ArtifactError
 
     sections = all_sections(load_config_files(args.configfile))
     if not Path(args.directory, "results").is_dir():
@@ -41,8 +40,10 @@ def run_stale(args: argparse.Namespace) -> int:
     stale = stale_artefacts(sections, args.directory)
     for path, why in sorted(stale.items()):
         print(f"{path}: {why}")
-        if args.remove:
-            shutil.rmtree(path) if Path(path).is_dir() else Path(path).unlink()
+        if args.remove and path.is_dir():  # a metrics folder
+            shutil.rmtree(path)
+        elif args.remove:
+            path.unlink()
     if not stale:
         print("no stale result files: every artefact present matches the config")
     elif args.remove:

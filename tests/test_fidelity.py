@@ -368,3 +368,8 @@ def test_the_amplitude_figure_draws_every_held_scenario_and_names_a_missing_tabl
     with pytest.raises(SystemExit, match="no periodic amplitude table"):
         main(["amplitude-figure", "--metrics", str(tmp_path), "--output", str(tmp_path / "none.png")])
     assert not (tmp_path / "none.png").exists()
+
+
+def test_the_slide_speed_ratio_is_the_worse_foot_over_its_own_reference():
+    assert F.foot_slide_speed_ratio(np.array([1.0, 3.0]), np.array([0.5, 2.0])) == 2.0
+    assert F.foot_slide_speed_ratio(np.array([1.0, 1.5]), np.array([1.0, 1.0])) == 1.5

@@ -32,7 +32,7 @@ import numpy as np
 __all__ = [
     "CONTACT_HEIGHT_M", "GROUND_WINDOW_S", "HARMONICS", "MIN_PERIODIC_STD_DEGREES", "SKATE_SPEED_M_S",
     "SKATE_WINDOW_S", "FootTracks", "foot_contact", "foot_tracks", "foot_skating_share", "foot_slide_speeds",
-    "foot_slide_under_noise",
+    "foot_slide_speed_ratio", "foot_slide_under_noise",
     "metres_per_unit", "npss", "periodic_amplitude", "periodic_amplitude_ratio", "power_spectrum",
     "power_spectrum_entropy", "power_spectrum_kl", "rbm_roundtrip", "steady_half", "windows",
 ]
@@ -350,6 +350,12 @@ def foot_slide_speeds(tracks: FootTracks, fps: float, unit_m: float) -> np.ndarr
     return np.where(counts > 0, totals / np.maximum(counts, 1), np.nan)
 
 
+def foot_slide_speed_ratio(speeds: np.ndarray, reference_speeds: np.ndarray) -> float:
+    """The worse foot's slide speed over the reference motion's (each foot over its own):
+    ``max(speeds / reference_speeds)`` of two :func:`foot_slide_speeds`."""
+    return float(np.max(np.asarray(speeds) / np.asarray(reference_speeds)))
+
+
 # ----------------------------------------------------------------------------- the bottom RBM
 
 
@@ -366,7 +372,7 @@ def foot_slide_under_noise(skeleton, channels, angles_tc: np.ndarray, columns, s
                            clean_speeds: np.ndarray | None = None) -> tuple[float, float]:
     """A motion's feet with independent Gaussian noise of ``std_degrees`` on the angle
     ``columns`` of every frame (the root left as it is): the slide speed ratio of the worse
-    foot over the clean motion's (as ``foot_slide_speed_ratio``) and the skating share.
+    foot over the clean motion's (:func:`foot_slide_speed_ratio`) and the skating share.
 
     The per-frame error of a model without a temporal term at the bottom (the RBM's round
     trip) is of this kind: the yardstick says how small such an error must be for a slide
@@ -380,5 +386,5 @@ def foot_slide_under_noise(skeleton, channels, angles_tc: np.ndarray, columns, s
     columns = np.asarray(columns, dtype=int)
     noisy_tc[:, columns] += rng.normal(0.0, std_degrees, (len(angles_tc), len(columns))) if std_degrees > 0 else 0.0
     tracks = foot_tracks(skeleton, channels, noisy_tc)
-    ratio = float(np.max(foot_slide_speeds(tracks, fps, unit_m) / clean_speeds))
-    return ratio, foot_skating_share(tracks, fps, unit_m)
+    return (foot_slide_speed_ratio(foot_slide_speeds(tracks, fps, unit_m), clean_speeds),
+            foot_skating_share(tracks, fps, unit_m))

@@ -394,7 +394,7 @@ def fidelity_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
                         CLAIMS["foot_skating_share_{scenario}"].above(share_training))
             once(training_name("foot_slide_speed", gait), float(np.mean(speeds_training)))
             summary.add(f"foot_slide_speed_{scenario}", float(np.mean(speeds)))
-            summary.add(f"foot_slide_speed_ratio_{scenario}", float(np.max(speeds / speeds_training)),
+            summary.add(f"foot_slide_speed_ratio_{scenario}", fidelity.foot_slide_speed_ratio(speeds, speeds_training),
                         CLAIMS["foot_slide_speed_ratio_{scenario}"])
 
     if exp.rbm is not None:
@@ -404,8 +404,8 @@ def fidelity_metrics(exp: Experiment) -> dict[str, pd.DataFrame]:
         summary.add("rbm_roundtrip_rms_degrees", float(np.sqrt(np.mean(error ** 2))))
         if feet:
             walk = exp.clip_index == exp.clip_names.index("walk")
-            speeds = skating_and_sliding(decoded[walk])[1] / skating_and_sliding(degrees[walk])[1]
-            summary.add("rbm_roundtrip_foot_slide_speed_ratio", float(np.max(speeds)))
+            summary.add("rbm_roundtrip_foot_slide_speed_ratio", fidelity.foot_slide_speed_ratio(
+                skating_and_sliding(decoded[walk])[1], skating_and_sliding(degrees[walk])[1]))
     tables = {"summary": summary.table()}
     if amplitude_rows:
         tables["periodic_amplitude"] = pd.DataFrame(amplitude_rows)

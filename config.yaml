@@ -639,6 +639,11 @@ studies:
       # meets none of those targets and costs walk_root's swing, walk_run's run -> walk and
       # three_motions' bend (docs/studies.md), so the shipped RBMs keep CD-1.
       rbm_cd5: {experiments: [walk_root, walk_run, three_motions], rbm.cd_k: 5}
+      # Persistent CD (Tieleman 2008) and a sparsity target (Lee et al. 2008) for the bottom
+      # RBM, at each experiment's shipped budget: the issue's last two avenues for the RBM.
+      rbm_pcd: {rbm.persistent: true}
+      rbm_sparse0p1: {rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
+      rbm_sparse1: {rbm.sparsity_target: 0.1, rbm.sparsity_cost: 1.0}
     seeds: [0, 1, 2, 3, 4]
 
   # More hidden units where the fidelity targets miss (`snakemake study_part_units`): the legs
@@ -672,4 +677,18 @@ studies:
       long_training_units6: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 6}
       long_training_units15: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 15}
       long_training_order12: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.order: 12}
+    seeds: [0, 1, 2, 3, 4]
+
+  # A temporal term at the bottom for the root-velocity walk's feet (`snakemake
+  # study_temporal_bottom`): model tdbn_ar (the TDBN with the past angles biasing the RBM's
+  # visibles, DESIGN.md "Baselines") on walk_root at its ridge penalties of the baselines
+  # study. The RBM's round trip slides the feet whatever its capacity or training
+  # (part_units, bottom_rbm); the question is whether a visible term that sees the last frames
+  # keeps a planted foot planted.
+  temporal_bottom:
+    experiments: [walk_root]
+    variants:
+      tdbn_ar: {model: tdbn_ar}
+      tdbn_ar_ar2e3: {model: tdbn_ar, visible_autoregressive.weight_decay: 0.002}
+      tdbn_ar_ar2e1: {model: tdbn_ar, visible_autoregressive.weight_decay: 0.2}
     seeds: [0, 1, 2, 3, 4]

@@ -357,3 +357,65 @@ def test_visible_std_trains_the_unit_variance_rbm_on_the_scaled_data():
 def test_visible_std_rejects_non_positive():
     with pytest.raises(ValueError, match="visible_std must be finite and > 0"):
         GaussianBernoulliRBM(n_hidden=2, n_epochs=1, visible_std=0.0).fit(_toy_data())
+
+
+# ------------------------------------------------------------- persistent CD and sparsity
+
+
+def test_sparsity_step_moves_the_hidden_biases_by_the_running_activation():
+    rng = np.random.default_rng(3)
+    nv, nh, nb = 3, 4, 5
+    Wa = _augment(rng.normal(size=(nv, nh)), rng.normal(size=nv), rng.normal(size=nh))
+    slots = [RBMMinibatch.alone(rng.normal(size=(nb, nv)), rng.random((1, nb, nh))) for _ in range(2)]
+    lr, cost, target = 0.1, 0.5, 0.05
+    plain = RBMUpdater(Wa.copy(), _grad_mask(np.ones((nv, nh), bool)), lr, 0.0, 0.0)
+    sparse = RBMUpdater(Wa.copy(), _grad_mask(np.ones((nv, nh), bool)), lr, 0.0, 0.0, target, cost)
+    q = None
+    for slot in slots:
+        slot.phases(plain.Wa)
+        before = plain.Wa.copy()
+        plain(slot)
+        step = plain.Wa - before
+        slot.phases(sparse.Wa)
+        before = sparse.Wa.copy()
+        sparse(slot)
+        mean = slot.h0[:, :nh].mean(axis=0)
+        q = mean if q is None else 0.9 * q + 0.1 * mean
+        expected = step.copy()
+        expected[nv, :nh] += lr * cost * (target - q)
+        np.testing.assert_allclose(sparse.Wa - before, expected, rtol=1e-10, atol=1e-12)
+        plain.Wa[...] = sparse.Wa  # the next slot starts both from the same parameters
+
+
+def test_sparsity_pulls_the_mean_activation_to_its_target():
+    X = _toy_data(n_frames=80)
+    kwargs = dict(n_hidden=12, n_epochs=200, learning_rate=1e-2, random_state=1)
+    free = GaussianBernoulliRBM(**kwargs).fit(X)
+    sparse = GaussianBernoulliRBM(sparsity_target=0.05, sparsity_cost=1.0, **kwargs).fit(X)
+    assert abs(sparse.transform(X).mean() - 0.05) < 0.5 * abs(free.transform(X).mean() - 0.05)
+
+
+def test_persistent_cd_records_the_mean_field_round_trip_error():
+    X = _toy_data(n_frames=47)  # a short last minibatch
+    rbm = GaussianBernoulliRBM(n_hidden=8, n_epochs=40, learning_rate=5e-3, persistent=True, visible_std=0.5,
+                               random_state=2).fit(X)
+    round_trip = rbm.decode(rbm.transform(X))
+    assert rbm.reconstruction_error_[-1] == pytest.approx(np.mean((round_trip - X) ** 2), rel=1e-9)
+    cd = GaussianBernoulliRBM(n_hidden=8, n_epochs=40, learning_rate=5e-3, visible_std=0.5, random_state=2).fit(X)
+    assert not np.allclose(rbm.weights_, cd.weights_)  # the negative phase is the chains', not the data's
+
+
+def test_persistent_cd_is_reproducible_and_learns():
+    X = _toy_data(n_frames=80)
+    kwargs = dict(n_hidden=12, n_epochs=300, learning_rate=1e-2, persistent=True)
+    a = GaussianBernoulliRBM(random_state=4, **kwargs).fit(X)
+    b = GaussianBernoulliRBM(random_state=4, **kwargs).fit(X)
+    assert np.array_equal(a.weights_, b.weights_)
+    assert a.reconstruction_error_[-20:].mean() < 0.6 * a.reconstruction_error_[:5].mean()
+
+
+@pytest.mark.parametrize("params", [{"sparsity_target": 0.0}, {"sparsity_target": 1.5}, {"sparsity_cost": -1.0},
+                                    {"sparsity_cost": "a lot"}])
+def test_rejects_bad_sparsity(params):
+    with pytest.raises(ValueError, match="sparsity"):
+        GaussianBernoulliRBM(n_hidden=3, n_epochs=1, **params).fit(_toy_data(n_frames=10))

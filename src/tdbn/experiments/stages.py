@@ -174,8 +174,11 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
     mask = block_mask(data["part"], hidden_units_of_parts(spec), n_parts=len(PARTS))
     if spec["mask"] == "dense":  # the ablation: every angle sees every hidden unit
         mask = np.ones_like(mask)
+    # persistent and sparsity have no schema default: absent, they leave the stage key as it was
     settings = CDSettings(n_hidden=mask.shape[1], random_state=stage_seed(section, "rbm"), verbose=True,
-                          visible_std=spec["visible_std"], **_training_params(spec))
+                          visible_std=spec["visible_std"], persistent=spec.get("persistent", False),
+                          sparsity_target=spec.get("sparsity_target", 0.1),
+                          sparsity_cost=spec.get("sparsity_cost", 0.0), **_training_params(spec))
     # data.h5's angles are finite float64 by construction: the estimator's input checks would
     # only cost the scikit-learn import (GaussianBernoulliRBM.fit runs the same fit_rbm)
     with _naming(section, "rbm"):

@@ -81,7 +81,18 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
 
         ΔW <- momentum ΔW + learning_rate (gW - weight_decay W);   W <- W + ΔW
 
-    (biases likewise, without decay). Weights outside the mask are zero at
+    (biases likewise, without decay).
+
+    Persistent CD (``persistent=True``, Tieleman 2008): the negative phase does not start
+    from the minibatch but from ``B`` fantasy chains that carry on from one update to the
+    next (started at the first minibatch): ``h ~ p(h | u_chain)``, ``v1 = b + W h``,
+    ``h1 = p(h | v1)``, and the chain moves to a sample of ``p(u | h) = Normal(v1, 1)``.
+    ``reconstruction_error_`` is then that of the mean-field round trip of the data.
+
+    Sparsity (``sparsity_cost > 0``; Lee, Ekanadham and Ng 2008, Hinton 2010, 11): a running
+    estimate ``q_j <- 0.9 q_j + 0.1 mean_B p(h_j | v0)`` of each hidden unit's mean
+    activation, and ``learning_rate * sparsity_cost * (sparsity_target - q_j)`` added to its
+    bias's step, pull the units' activations to ``sparsity_target``. Weights outside the mask are zero at
     initialisation and stay exactly zero: their gradient is masked and their decay
     is ``weight_decay * 0``.
 
@@ -116,6 +127,12 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
         Gibbs steps of the negative phase.
     visible_std : float or array of shape (n_visible,), default=1.0
         Standard deviation ``sigma`` of the Gaussian visibles (1: the thesis).
+    persistent : bool, default=False
+        Persistent CD instead of CD-k from the data (the thesis: CD-1).
+    sparsity_target : float in (0, 1), default=0.1
+        Mean activation the sparsity penalty pulls every hidden unit to.
+    sparsity_cost : float, default=0.0
+        Weight of the sparsity penalty (0: none, the thesis).
     random_state : int, numpy.random.Generator or None, default=None
         Seed of the one ``numpy.random.Generator`` all draws (initial weights,
         frame orders, hidden samples) come from; the same seed gives bitwise
@@ -158,6 +175,9 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
         n_epochs=1000,
         cd_k=1,
         visible_std=1.0,
+        persistent=False,
+        sparsity_target=0.1,
+        sparsity_cost=0.0,
         random_state=None,
         verbose=False,
         max_error=1e6,
@@ -172,6 +192,9 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
         self.n_epochs = n_epochs
         self.cd_k = cd_k
         self.visible_std = visible_std
+        self.persistent = persistent
+        self.sparsity_target = sparsity_target
+        self.sparsity_cost = sparsity_cost
         self.random_state = random_state
         self.verbose = verbose
         self.max_error = max_error
@@ -199,7 +222,12 @@ class GaussianBernoulliRBM(RBMConditionals, TransformerMixin, BaseEstimator):
     # ------------------------------------------------------------------- training
     def _validate(self, X):
         X = validate_frames(self, X, reset=True)
-        check_hyperparameters(self, {"n_hidden": 1, "batch_size": 1, "n_epochs": 0, "cd_k": 1})
+        check_hyperparameters(self, {"n_hidden": 1, "batch_size": 1, "n_epochs": 0, "cd_k": 1},
+                              reals=("learning_rate", "momentum", "weight_decay", "max_error", "sparsity_target",
+                                     "sparsity_cost"))
+        if not 0.0 < self.sparsity_target < 1.0 or self.sparsity_cost < 0.0:
+            raise ValueError(f"sparsity_target must lie in (0, 1) and sparsity_cost be >= 0, got "
+                             f"{self.sparsity_target!r} and {self.sparsity_cost!r}")
         check_precision(self.precision)
         n_visible = X.shape[1]
         if self.mask is None:

@@ -50,6 +50,9 @@ class CDSettings:
     autoregressive_learning_rate: float = 1e-4  # a Taylor CRBM's only (fit_taylor_crbm)
     visible_units: str = "gaussian"  # a Taylor CRBM's only: "binary" for a second layer
     visible_std: float | tuple[float, ...] = 1.0  # the RBM's only: sigma of its Gaussian visibles
+    persistent: bool = False  # the RBM's only: persistent CD (Tieleman 2008) instead of CD-k from the data
+    sparsity_target: float = 0.1  # the RBM's only: the hidden units' mean activation the penalty pulls to
+    sparsity_cost: float = 0.0  # the RBM's only: the penalty's weight on the hidden biases (0: none)
 
 
 def check_hyperparameters(model, integers: dict[str, int], reals=("learning_rate", "momentum",
@@ -170,6 +173,8 @@ class RBMMinibatch:
         self.hs = np.ones((nb, self.nh + 1), sv.dtype)  # [binary sample, 1]; ones column never written
         self.hk = np.empty((nb, self.nh + 1), sv.dtype)  # p(h | v_k) of intermediate CD-k steps
         self.uniforms = uniforms  # (cd_k, nb, nh)
+        self.chain = None  # persistent CD: (nb, nv + 1) fantasy visibles [u, 1] the negative phase starts from
+        self.chain_noise = None  # persistent CD: (nb, nv) standard normals, the chain's Gaussian visible sample
 
     @classmethod
     def alone(cls, v0, uniforms):
@@ -194,6 +199,9 @@ class RBMMinibatch:
         logistic_(h0)
         h0[:, nh] = 1.0
         hp = h0[:, :nh]
+        if self.chain is not None:  # persistent CD: the negative chain goes on from its last state
+            np.dot(self.chain, Wa, out=self.hk)
+            hp = logistic_(self.hk)[:, :nh]
         last = len(self.uniforms) - 1
         for step, step_uniforms in enumerate(self.uniforms):
             np.less(step_uniforms, hp, out=hs)  # bool -> float64 binary sample
@@ -205,6 +213,13 @@ class RBMMinibatch:
         np.dot(v1, Wa, out=h1_neg)
         logistic_(h1_neg, -1.0)
         h1_neg[:, nh] = -1.0
+        if self.chain is not None:  # the chain's next state: a sample of p(u | h), mean v1, unit variance
+            np.add(v1[:, :nv], self.chain_noise, out=self.chain[:, :nv])
+
+
+#: The sparsity penalty's running estimate of a hidden unit's mean activation forgets at this
+#: rate per minibatch: ``q <- 0.9 q + 0.1 mean(h0)`` (Hinton 2010, "A practical guide", 11.1).
+SPARSITY_DECAY = 0.9
 
 
 class RBMUpdater:
@@ -218,14 +233,18 @@ class RBMUpdater:
     ``gemm`` compute the gradient and the momentum term together.
     """
 
-    def __init__(self, Wa, grad_mask, learning_rate, momentum, weight_decay):
+    def __init__(self, Wa, grad_mask, learning_rate, momentum, weight_decay, sparsity_target=0.1,
+                 sparsity_cost=0.0):
         self.Wa, self.grad_mask = Wa, grad_mask
         self.lr, self.mom = float(learning_rate), float(momentum)
         self.velocity = np.zeros_like(Wa)
         self.decay = np.zeros_like(Wa)
         nv, nh = Wa.shape[0] - 1, Wa.shape[1] - 1
+        self.nv, self.nh = nv, nh
         self.decay[:nv, :nh] = self.lr * weight_decay
         self.decay_term = np.empty_like(Wa)
+        self.sparsity_target, self.sparsity_step = float(sparsity_target), self.lr * float(sparsity_cost)
+        self.activation = None  # the running estimate q of the hidden units' mean activation
 
     def __call__(self, slot: RBMMinibatch) -> None:
         velocity = self.velocity
@@ -233,7 +252,19 @@ class RBMUpdater:
         velocity *= self.grad_mask
         np.multiply(self.Wa, self.decay, out=self.decay_term)
         velocity -= self.decay_term
+        if self.sparsity_step:
+            self._sparsity(slot)
         self.Wa += velocity
+
+    def _sparsity(self, slot: RBMMinibatch) -> None:
+        """Add the sparsity penalty's step ``lr cost (p - q)`` to the hidden biases' velocity."""
+        batch_mean = slot.h0[:, : self.nh].mean(axis=0)
+        if self.activation is None:
+            self.activation = batch_mean
+        else:
+            self.activation *= SPARSITY_DECAY
+            self.activation += (1.0 - SPARSITY_DECAY) * batch_mean
+        self.velocity[self.nv, : self.nh] += self.sparsity_step * (self.sparsity_target - self.activation)
 
 
 class EpochMonitor:
@@ -288,6 +319,12 @@ class EpochUniforms:
         if self.values is not self.draws:
             self.values[...] = self.draws
 
+    def draw_normal(self, rng) -> None:
+        """Refill with standard normals instead (persistent CD's Gaussian visible samples)."""
+        rng.standard_normal(out=self.draws)
+        if self.values is not self.draws:
+            self.values[...] = self.draws
+
 
 def _augment(W, b, c, dtype=np.float64):
     nv, nh = W.shape
@@ -335,7 +372,9 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
     nh, batch, cd_k = settings.n_hidden, min(settings.batch_size, n_frames), settings.cd_k
     lr, mom = float(settings.learning_rate), float(settings.momentum)
     Wa = _augment(W, X.mean(axis=0), np.zeros(nh), dtype)
-    update = RBMUpdater(Wa, _grad_mask(mask, dtype), lr, mom, float(settings.weight_decay))
+    update = RBMUpdater(Wa, _grad_mask(mask, dtype), lr, mom, float(settings.weight_decay),
+                        getattr(settings, "sparsity_target", 0.1), getattr(settings, "sparsity_cost", 0.0))
+    persistent = bool(getattr(settings, "persistent", False))
     # All minibatch slots live in two big buffers: sv_all[i] = [v0a; v1a] of slot i.
     n_batches = -(-n_frames // batch)
     sv_all = np.zeros((n_batches, 2 * batch, nv + 1), dtype)
@@ -349,10 +388,17 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
     shuffled = np.empty((n_batches * batch, nv + 1), dtype)
     epoch_uniforms = EpochUniforms((cd_k, n_frames, nh), dtype)
     uniforms = epoch_uniforms.values
+    if persistent:  # one set of `batch` fantasy chains for every minibatch, started at the data
+        chain = np.zeros((batch, nv + 1), dtype)
+        chain[:, nv] = 1.0
+        chain_noise = EpochUniforms((n_frames, nv), dtype)  # standard normals, drawn like the uniforms
+        reconstruction = np.empty((n_frames, nh + 1), dtype)
     slots = []
     for i, start in enumerate(range(0, n_frames, batch)):
         nb = min(batch, n_frames - start)
         slot = RBMMinibatch(sv_all[i], sh_all[i], nb, uniforms[:, start : start + nb])
+        if persistent:
+            slot.chain, slot.chain_noise = chain[:nb], chain_noise.values[start : start + nb]
         slots.append((slot, slot.phases))
     positive = sv_all[:, :batch]
     shuffled_3d = shuffled.reshape(n_batches, batch, nv + 1)
@@ -367,13 +413,29 @@ def fit_rbm(settings, X: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
             for epoch in range(settings.n_epochs):
                 rng.shuffle(order[:n_frames])  # in place; the padding stays last
                 epoch_uniforms.draw(rng)
+                if persistent:
+                    chain_noise.draw_normal(rng)
                 np.take(Xa, order, axis=0, out=shuffled)
                 positive[...] = shuffled_3d
+                if persistent and epoch == 0:
+                    chain[...] = shuffled[:batch]
                 for slot, phases in slots:
                     phases(Wa)
                     update(slot)
-                # Reconstruction error of the epoch (ones columns cancel, padding is 0).
-                np.subtract(positive, sv_all[:, batch:], out=diff)
+                if persistent:
+                    # The negative phase is the chains', not a reconstruction of the data: the
+                    # epoch's error is the mean-field round trip's, data -> p(h | u) -> b + W p.
+                    np.dot(Xa[:n_frames], Wa, out=reconstruction)
+                    logistic_(reconstruction)
+                    reconstruction[:, nh] = 1.0
+                    positive_flat = diff.reshape(-1, nv + 1)[:n_frames]
+                    np.dot(reconstruction, Wa.T, out=positive_flat)
+                    positive_flat -= Xa[:n_frames]
+                    positive_flat[:, nv] = 0.0
+                    diff.reshape(-1, nv + 1)[n_frames:] = 0.0
+                else:
+                    # Reconstruction error of the epoch (ones columns cancel, padding is 0).
+                    np.subtract(positive, sv_all[:, batch:], out=diff)
                 if sigma_augmented is not None:
                     diff *= sigma_augmented
                 sq_err = float(np.dot(diff_flat, diff_flat))

@@ -660,6 +660,10 @@ studies:
       legs90: {experiments: [walk, walk_root], rbm.hidden_of_part: {left_leg: 90, right_leg: 90}}
       arms60: {experiments: [walk_run], rbm.hidden_of_part: {left_arm: 60, right_arm: 60}}
       hidden60: {rbm.hidden_per_part: 60}
+      # The root's six channels (root: velocity) as a sixth part of their own (parts preset
+      # cmu_asf_root) instead of the trunk's: 30 units (hidden_per_part), or 10.
+      root_part: {experiments: [walk_root], parts: cmu_asf_root}
+      root_part10: {experiments: [walk_root], parts: cmu_asf_root, rbm.hidden_of_part: {root: 10}}
     seeds: [0, 1, 2, 3, 4]
 
   # three_motions' trade (`snakemake study_bend_budget`): at the thesis's RBM budget the bend

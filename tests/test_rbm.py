@@ -61,8 +61,18 @@ def test_block_mask_gives_each_part_its_own_count_in_part_order():
     np.testing.assert_array_equal(mask[3], [0, 0, 0, 0, 0, 1])
     with pytest.raises(ValueError, match="one per part"):
         block_mask(part, [2, 3])
-    with pytest.raises(ValueError, match="one per part"):
+    with pytest.raises(ValueError, match="part 1 has visible units but no hidden units"):
         block_mask(part, [2, 0, 1])
+    with pytest.raises(ValueError, match="one per part"):
+        block_mask(part, [2, -1, 1])
+
+
+def test_block_mask_gives_a_part_without_visibles_no_hidden_units_and_refuses_none_for_one_with():
+    part = np.array([0, 0, 2])
+    mask = block_mask(part, [2, 0, 1])
+    assert mask.shape == (3, 3) and mask[:2, :2].all() and mask[2, 2] and mask.sum() == 5
+    with pytest.raises(ValueError, match="part 2 has visible units but no hidden units"):
+        block_mask(part, [2, 1, 0])
 
 
 def test_block_mask_rejects_bad_parts():

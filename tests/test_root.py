@@ -113,6 +113,29 @@ def walk_root_data(cmu_root):
                                           root_motion=section["root"])
 
 
+def test_the_root_part_preset_gives_the_root_channels_a_part_and_its_own_hidden_units(walk_root_data, cmu_root):
+    from tdbn.experiments.config import hidden_units_of_parts, parts_with_channels
+    from tdbn.models.training import block_mask
+    from tdbn.motion import dataset
+
+    section, data = walk_root_data
+    split = dataset.build_dataset(cmu_root, section["clips"], section["control"], 20, 40, root_motion="velocity",
+                                  parts="cmu_asf_root")
+    root = dataset.PARTS.index("root")
+    assert split.part[-len(ROOT_CHANNELS):].tolist() == [root] * len(ROOT_CHANNELS)
+    assert np.array_equal(split.part[:-len(ROOT_CHANNELS)], data.part[:-len(ROOT_CHANNELS)])
+    assert parts_with_channels(section) == set(dataset.PARTS) - {"root"}
+    six = parts_with_channels({**section, "parts": "cmu_asf_root"})
+    assert six == set(dataset.PARTS) and parts_with_channels({**section, "parts": "cmu_asf_root", "root": "none"}) \
+        == set(dataset.PARTS) - {"root"}
+    counts = hidden_units_of_parts({**section["rbm"], "hidden_of_part": {"root": 10}}, six)
+    assert counts == [30, 30, 30, 30, 30, 10]
+    mask = block_mask(split.part, counts, n_parts=len(dataset.PARTS))
+    assert mask.shape == (len(split.channels), 160)
+    assert mask[-len(ROOT_CHANNELS):, 150:].all() and not mask[-len(ROOT_CHANNELS):, :150].any()
+    assert not mask[:-len(ROOT_CHANNELS), 150:].any()
+
+
 def test_root_velocity_adds_six_trunk_channels_and_none_adds_none(walk_root_data, cmu_root, skeleton):
     from tdbn.motion import dataset
 

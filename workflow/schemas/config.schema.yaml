@@ -16,7 +16,7 @@ $defs:
       hidden_of_part:
         type: object
         description: "hidden units of the parts it names, the others keeping hidden_per_part (absent: every part hidden_per_part, the thesis)"
-        propertyNames: {enum: [left_leg, right_leg, left_arm, right_arm, trunk]}
+        propertyNames: {enum: [left_leg, right_leg, left_arm, right_arm, trunk, root]}
         additionalProperties: {type: integer, minimum: 1}
       mask: {enum: [block, dense], default: block, description: "block: each part's angles see only its hidden units (the thesis); dense: fully connected"}
       learning_rate: {type: number, exclusiveMinimum: 0}
@@ -212,9 +212,9 @@ $defs:
       crbm2: {$ref: "#/$defs/taylor_crbm"}
       visible_autoregressive: {$ref: "#/$defs/visible_autoregressive"}
       parts:
-        description: "which joint is in which body part: a preset (cmu_asf: CMU's ASF bone names; cmu_bvh: the common CMU-BVH names, LeftUpLeg ...) or part -> joint names; absent: cmu_asf"
+        description: "which joint is in which body part: a preset (cmu_asf: CMU's ASF bone names, the root's channels the trunk's; cmu_asf_root: the same with the root's channels a sixth part, root; cmu_bvh: the common CMU-BVH names, LeftUpLeg ...) or part -> joint names; absent: cmu_asf"
         oneOf:
-          - enum: [cmu_asf, cmu_bvh]
+          - enum: [cmu_asf, cmu_asf_root, cmu_bvh]
           - type: object
             additionalProperties: false
             required: [left_leg, right_leg, left_arm, right_arm, trunk]
@@ -224,6 +224,7 @@ $defs:
               left_arm: {$ref: "#/$defs/joint_names"}
               right_arm: {$ref: "#/$defs/joint_names"}
               trunk: {$ref: "#/$defs/joint_names"}
+              root: {$ref: "#/$defs/joint_names"}
       root:
         enum: [none, velocity]
         default: none

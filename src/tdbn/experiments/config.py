@@ -442,16 +442,27 @@ def _gb(n_bytes: float) -> str:
     return f"{n_bytes / 1e9:.3g} GB"
 
 
-def hidden_units_of_parts(rbm: dict[str, Any]) -> list[int]:
+def hidden_units_of_parts(rbm: dict[str, Any], parts_with_channels) -> list[int]:
     """The bottom RBM's hidden units of each part of :data:`tdbn.motion.parts.PARTS`, in
-    order: ``rbm.hidden_of_part``'s count where it names the part, else ``rbm.hidden_per_part``."""
+    order: none for a part not in ``parts_with_channels`` (names), else ``rbm.hidden_of_part``'s
+    count where it names the part, else ``rbm.hidden_per_part``."""
     from tdbn.motion.parts import PARTS
 
-    return [int((rbm.get("hidden_of_part") or {}).get(part, rbm["hidden_per_part"])) for part in PARTS]
+    return [int((rbm.get("hidden_of_part") or {}).get(part, rbm["hidden_per_part"]))
+            if part in parts_with_channels else 0 for part in PARTS]
+
+
+def parts_with_channels(section: dict[str, Any]) -> set[str]:
+    """The parts that hold channels under the experiment's ``parts`` layout: those naming a joint
+    other than the root, and the root's part when the model learns the root (``root: velocity``)."""
+    from tdbn.motion.parts import PARTS, ROOT_JOINT, part_table
+
+    table = part_table(section.get("parts") or "cmu_asf")
+    return {PARTS[index] for joint, index in table.items() if joint != ROOT_JOINT or section["root"] != "none"}
 
 
 def _check_sizes(section: dict[str, Any]) -> None:
-    hidden = sum(hidden_units_of_parts(section["rbm"]))
+    hidden = sum(hidden_units_of_parts(section["rbm"], parts_with_channels(section)))
     order = section["crbm"]["order"]
     crbm_bytes = 3 * 8 * order * hidden * hidden
     if crbm_bytes > MAX_ARRAY_BYTES:

@@ -165,13 +165,18 @@ def _training_params(spec: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _parts_of(data) -> set[str]:
+    """The parts with channels in ``data.h5``."""
+    return {PARTS[index] for index in np.unique(data["part"])}
+
+
 def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path) -> Path:
     """``data.h5`` -> ``rbm.h5``: the block-sparse Gaussian RBM, trained by CD on single frames."""
     from tdbn.models.training import CDSettings, block_mask, fit_rbm  # numpy + BLAS: no scikit-learn
 
     data = artifacts.read_artifact(data_path, "data")
     spec = section["rbm"]
-    mask = block_mask(data["part"], hidden_units_of_parts(spec), n_parts=len(PARTS))
+    mask = block_mask(data["part"], hidden_units_of_parts(spec, _parts_of(data)), n_parts=len(PARTS))
     if spec["mask"] == "dense":  # the ablation: every angle sees every hidden unit
         mask = np.ones_like(mask)
     # persistent and sparsity have no schema default: absent, they leave the stage key as it was
@@ -412,7 +417,7 @@ def generate_runs(section: dict[str, Any], scenario: str, data: artifacts.Artifa
         # the part's units of the state: its hidden units (the TDBN's models) or its angle channels
         units = np.zeros(states.shape[1], bool)
         if model_of(section) in TDBN_MODELS:
-            counts = hidden_units_of_parts(section["rbm"])
+            counts = hidden_units_of_parts(section["rbm"], _parts_of(data))
             units[: sum(counts)] = np.repeat(np.arange(len(PARTS)) == PARTS.index(replay["part"]), counts)
         else:
             units[: len(data["part"])] = data["part"] == PARTS.index(replay["part"])

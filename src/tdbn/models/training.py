@@ -81,7 +81,7 @@ def block_mask(part_of_visible, hidden_per_part, n_parts: int | None = None) -> 
     hidden_per_part : int or sequence of int, length P
         Hidden units per part, the same for every part or one count per part; the
         hidden units are the parts' blocks in order (with an int ``n``, part ``p`` owns
-        ``p * n ... (p + 1) * n - 1``).
+        ``p * n ... (p + 1) * n - 1``). A part no visible unit belongs to may have 0.
     n_parts : int, optional
         Number of parts ``P``; defaults to ``max(part_of_visible) + 1``.
 
@@ -96,10 +96,13 @@ def block_mask(part_of_visible, hidden_per_part, n_parts: int | None = None) -> 
         n_parts = int(part.max()) + 1 if part.size else 0
     counts = np.broadcast_to(np.asarray(hidden_per_part), (n_parts,)) if np.ndim(hidden_per_part) == 0 \
         else np.asarray(hidden_per_part)
-    if counts.shape != (n_parts,) or not np.issubdtype(counts.dtype, np.integer) or (counts < 1).any():
+    if counts.shape != (n_parts,) or not np.issubdtype(counts.dtype, np.integer) or (counts < 0).any():
         raise ValueError(f"hidden_per_part must be an integer >= 1 or {n_parts} of them, one per part")
     if part.size and (part.min() < 0 or part.max() >= n_parts):
         raise ValueError(f"parts must lie in 0..{n_parts - 1}")
+    unserved = np.flatnonzero(counts[np.unique(part)] == 0)
+    if unserved.size:
+        raise ValueError(f"part {int(np.unique(part)[unserved[0]])} has visible units but no hidden units")
     part_of_hidden = np.repeat(np.arange(n_parts), counts)
     return part[:, None] == part_of_hidden[None, :]
 

@@ -1,10 +1,11 @@
-"""The five body parts of the model and which joints belong to each.
+"""The body parts of the model (five, and the root's own) and which joints belong to each.
 
 The bottom RBM is block-sparse: each visible channel connects only to the hidden units
 of its joint's part. An experiment says which joint is in which part with ``parts:``,
 either a preset name or a mapping ``part -> [joint names]``:
 
 * ``cmu_asf``: the bone names of CMU's ASF skeletons (``lfemur``, ``rtibia``, ...);
+* ``cmu_asf_root``: the same with the root's channels (``root: velocity``) a sixth part;
 * ``cmu_bvh``: the joint names of the common BVH conversion of the CMU database
   (``LeftUpLeg``, ``LeftLeg``, ``LeftFoot``, ...; root ``Hips``).
 
@@ -15,7 +16,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-PARTS = ("left_leg", "right_leg", "left_arm", "right_arm", "trunk")
+#: The body parts. ``root`` is a sixth part for the root's own motion (``root: velocity``)
+#: that only the ``cmu_asf_root`` preset (or a mapping) fills; in the thesis's layout the
+#: root's channels are the trunk's, and a part without channels has no hidden units.
+PARTS = ("left_leg", "right_leg", "left_arm", "right_arm", "trunk", "root")
+
+#: The joint whose channels are the root's own motion, in every preset.
+ROOT_JOINT = "root"
 
 PRESETS: dict[str, dict[str, tuple[str, ...]]] = {
     "cmu_asf": {
@@ -36,6 +43,8 @@ PRESETS: dict[str, dict[str, tuple[str, ...]]] = {
         "trunk": ("root", "Hips", "LowerBack", "Spine", "Spine1", "Neck", "Neck1", "Head"),
     },
 }
+# The root's six channels as a part of their own, the trunk keeping its bones.
+PRESETS["cmu_asf_root"] = {**PRESETS["cmu_asf"], "trunk": PRESETS["cmu_asf"]["trunk"][1:], "root": ("root",)}
 DEFAULT_PRESET = "cmu_asf"
 
 
@@ -66,5 +75,5 @@ def side(joint: str) -> str:
     for preset in PRESETS.values():
         for part, joints in preset.items():
             if joint in joints:
-                return "trunk" if part == "trunk" else part.split("_")[0]
+                return "trunk" if part in ("trunk", "root") else part.split("_")[0]
     return "trunk"

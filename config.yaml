@@ -696,3 +696,18 @@ studies:
       tdbn_ar_ar2e3: {model: tdbn_ar, visible_autoregressive.weight_decay: 0.002}
       tdbn_ar_ar2e1: {model: tdbn_ar, visible_autoregressive.weight_decay: 0.2}
     seeds: [0, 1, 2, 3, 4]
+
+  # The walk's CRBM for the fill-in (`snakemake study_fill_crbm`): at the shipped 100 epochs
+  # its top layer's weights are about 0.02, so the observed parts of a frame hardly reach a
+  # missing leg's units within the frame and the leg is predicted from the past, two frames
+  # behind the truth. A longer training, more top units and less history noise strengthen
+  # the top layer; the walk's claims say what each costs.
+  fill_crbm:
+    experiments: [walk]
+    variants:
+      crbm_epochs300: {crbm.epochs: 300}
+      crbm_epochs1000: {crbm.epochs: 1000}
+      crbm_hidden50: {crbm.hidden: 50}
+      crbm_hidden50_epochs1000: {crbm.hidden: 50, crbm.epochs: 1000}
+      noise0p2: {crbm.history_noise: 0.2}
+    seeds: [0, 1, 2, 3, 4]

@@ -711,3 +711,18 @@ studies:
       crbm_hidden50_epochs1000: {crbm.hidden: 50, crbm.epochs: 1000}
       noise0p2: {crbm.history_noise: 0.2}
     seeds: [0, 1, 2, 3, 4]
+
+  # A sparsity target for the bottom RBM around study bottom_rbm's rbm_sparse0p1 (`snakemake
+  # study_sparsity`), over seeds 0-9: three_motions' held walk and its bend, and walk_run's
+  # two gaits' swing, at weaker and stronger penalties and other targets.
+  sparsity:
+    experiments: [three_motions, walk_run]
+    variants:
+      sparse0p1: {experiments: [three_motions], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
+      sparse0p1_cost0p05: {experiments: [three_motions], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.05}
+      sparse0p1_cost0p3: {experiments: [three_motions], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.3}
+      sparse0p05: {experiments: [three_motions], rbm.sparsity_target: 0.05, rbm.sparsity_cost: 0.1}
+      sparse0p2: {experiments: [three_motions], rbm.sparsity_target: 0.2, rbm.sparsity_cost: 0.1}
+      gait_sparse0p1_cost0p01: {experiments: [walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.01}
+      gait_sparse0p1_cost0p03: {experiments: [walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.03}
+    seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

@@ -155,3 +155,14 @@ def test_stale_finds_an_artefact_of_other_settings_and_what_reads_it(tmp_path, s
         cell / "metrics": f"reads {cell / 'crbm.h5'}, stale"}
     (cell / "crbm.h5").unlink()
     assert stale_artefacts(walk, tmp_path) == {cell / "metrics": f"reads {cell / 'hidden.h5'}, not built"}
+
+
+def test_an_rbm_setting_at_its_neutral_value_keeps_the_rbm_key_and_any_other_value_moves_it(sections):
+    from tdbn.experiments.cells import stage_keys
+
+    walk = sections["walk"]
+    key = stage_keys(walk)["rbm.h5"]
+    neutral = {"persistent": False, "sparsity_cost": 0.0, "sparsity_target": 0.3}
+    assert stage_keys({**walk, "rbm": {**walk["rbm"], **neutral}})["rbm.h5"] == key
+    for change in ({"persistent": True}, {"sparsity_cost": 0.1}, {"sparsity_cost": 0.1, "sparsity_target": 0.2}):
+        assert stage_keys({**walk, "rbm": {**walk["rbm"], **change}})["rbm.h5"] != key, change

@@ -39,6 +39,19 @@ FILL_MOTION_KEYS = ("asf", "amc", "sha256", "asf_sha256", "from_frame")
 FILL_MODEL_KEYS = ("iterations", "mode", "chains", "observed", "missing_state")
 
 
+def rbm_key_settings(rbm: dict[str, Any]) -> dict[str, Any]:
+    """The RBM's settings as its key sees them: a setting at the value that changes nothing
+    (``persistent: false``; ``sparsity_cost: 0``, and then ``sparsity_target``) is left out, as if
+    absent, so that a variant may pin the thesis's training without splitting its artefacts."""
+    rbm = dict(rbm)
+    if rbm.get("persistent") is False:
+        del rbm["persistent"]
+    if rbm.get("sparsity_cost", 0) == 0:
+        rbm.pop("sparsity_cost", None)
+        rbm.pop("sparsity_target", None)
+    return rbm
+
+
 def stage_keys(section: dict[str, Any]) -> dict[str, str]:
     """SHA-256 of the settings that make each artefact of ``section``.
 
@@ -57,7 +70,7 @@ def stage_keys(section: dict[str, Any]) -> dict[str, str]:
     if model in TDBN_MODELS:
         # the RBM sees the angles alone, not the control columns (crbm.hidden wide)
         frames = _sha(["frames", {key: value for key, value in data_settings.items() if key != "control"}])
-        keys["rbm.h5"] = _sha(["rbm", frames, section["rbm"], seed])
+        keys["rbm.h5"] = _sha(["rbm", frames, rbm_key_settings(section["rbm"]), seed])
         keys["hidden.h5"] = _sha(["hidden", keys["rbm.h5"]])
         below = _sha([keys["data.h5"], keys["hidden.h5"]])
     else:

@@ -356,22 +356,31 @@ experiments:
       learning_rate: 0.01
       epochs: 600
       cd_k: 5
-    # The control's onset: a changed control is reached linearly over 1 s, from
+    # Departs from the thesis's RBM, which has no sparsity penalty: a target of 0.1 for the
+    # hidden units' mean activation at cost 0.1 (rbm.sparsity_target, rbm.sparsity_cost), at
+    # the thesis's budget of 1000 epochs at 1e-3. Without it the walk held 10 s dies down on
+    # 9 of seeds 0-9 (claim walk_held_stays_walk), and every way tried to hold it lost the
+    # bend: history noise (study crbm_seeds, its bend_* variants) and a longer-trained RBM
+    # (study bend_budget) each keep the walk and lose the bend from most phases. With the
+    # sparse RBM the held walk stays a walk on every seed and the bend is kept (study
+    # sparsity, seeds 0-9); a weaker or stronger penalty loses bend phases (cost 0.05-0.07:
+    # 3-5 of 10 seeds reach the bend from 90% of phases; 0.15-0.3: 0-1).
+    rbm:
+      sparsity_target: 0.1
+      sparsity_cost: 0.1
+    # The control's onset: a changed control is reached linearly over 0.5 s, from
     # wherever it was, in every scenario and in the player (the thesis switches in one
     # step). After a step the walk state falls, depending on the walk's phase, into the bend
     # clip's first frames or into its upright end (the end of the rise, a fixed point of the
     # bend control); under the onset the walk goes on until part of the bend control and
-    # enters the bend at its start. Seeds meeting every three_motions claim: 2 of seeds 0-4
-    # with the step, 4 with the onset (study onset, seeds 0-9; the step stays runnable as its
-    # variant `step` and as study thesis's thesis_bend). No CRBM setting tried with the step
-    # or with the onset did better. Its held walk dies down (claim walk_held_stays_walk);
-    # history noise trades the bend for it (study crbm_seeds, its bend_* variants): a constant
-    # noise keeps the walk held 10 s a walk and loses the bend from most phases, a noise
-    # annealed to none keeps the bend and loses the walk, so the shipped CRBM has none. A
-    # longer-trained bottom RBM makes the same trade (studies bottom_rbm and bend_budget), so
-    # three_motions keeps the thesis's RBM budget.
+    # enters the bend at its start. On the thesis's RBM the onset of 1 s shipped before
+    # brought seeds meeting every three_motions claim from 2 of seeds 0-4 with the step to 4
+    # (study onset, seeds 0-9, whose variants keep that RBM; the step stays runnable as its
+    # variant `step` and as study thesis's thesis_bend). On the sparse RBM 0.5 s reaches the
+    # bend from at least 90% of phases on 8 of seeds 0-9 and its full depth on 10, against 7
+    # and 7 with 1 s and 6 and 8 with 1.5 s (study sparsity).
     generate:
-      control_onset_seconds: 1.0
+      control_onset_seconds: 0.5
     scenarios:
       # each gait held 10 s from its own clip, as in walk_run: the second halves are
       # measured against the training clips (metrics/summary.csv, group fidelity)
@@ -493,19 +502,23 @@ studies:
       taylor_2layer_cd10: {model: taylor_2layer, visible_crbm.cd_k: 10, crbm2.cd_k: 10}
     seeds: [0, 1, 2, 3, 4]
   # The bend's onset (`snakemake study_onset`): three_motions reaches a changed control over
-  # 1 s (generate.control_onset_seconds); `step` is the thesis's abrupt switch, the others
-  # a shorter or longer onset. Generation only: every variant runs the shipped cells'
-  # models. Seeds 5-9 too: which seeds fail is the model's.
+  # a time (generate.control_onset_seconds); `step` is the thesis's abrupt switch, the others
+  # a shorter or longer onset. The variants keep the thesis's RBM (rbm.sparsity_cost: 0),
+  # on which these onsets were measured and the onset of 1 s chosen; `shipped` is the sparse
+  # RBM with 0.5 s (study sparsity has the onsets on the sparse RBM). Seeds 5-9 too: which
+  # seeds fail is the model's.
   onset:
     experiments: [three_motions]
     variants:
-      step: {generate.control_onset_seconds: 0.0}
-      onset_0s5: {generate.control_onset_seconds: 0.5}
-      onset_1s5: {generate.control_onset_seconds: 1.5}
-      onset_2s: {generate.control_onset_seconds: 2.0}
+      step: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 0.0}
+      onset_0s5: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 0.5}
+      onset_1s5: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.5}
+      onset_2s: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 2.0}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   # The CRBM's settings over seeds 0-9 (`snakemake study_crbm_seeds`): each variant retrains
-  # one experiment's CRBM (or regenerates from it) on the shipped cells' bottom RBMs.
+  # one experiment's CRBM (or regenerates from it) on the shipped cells' bottom RBMs; the
+  # bend_* variants on three_motions' former RBM (no sparsity) and onset (1 s), which they
+  # were measured with.
   crbm_seeds:
     experiments: [walk, walk_root, walk_run, three_motions]
     variants:
@@ -519,13 +532,13 @@ studies:
       gait_noise0p3: {experiments: [walk_run], crbm.history_noise: 0.3}
       gait_noise0p4_to_0p2: {experiments: [walk_run], crbm.history_noise: 0.4, crbm.history_noise_final: 0.2}
       gait_units3: {experiments: [walk_run], crbm.hidden: 3}
-      bend_noise0p1: {experiments: [three_motions], crbm.history_noise: 0.1}
-      bend_noise0p3: {experiments: [three_motions], crbm.history_noise: 0.3}
-      bend_noise0p3_to_0: {experiments: [three_motions], crbm.history_noise: 0.3, crbm.history_noise_final: 0.0}
-      bend_noise0p2: {experiments: [three_motions], crbm.history_noise: 0.2}
-      bend_noise0p3_to_0p15: {experiments: [three_motions], crbm.history_noise: 0.3, crbm.history_noise_final: 0.15}
-      bend_noise0p5_to_0: {experiments: [three_motions], crbm.history_noise: 0.5, crbm.history_noise_final: 0.0}
-      bend_onset1p5: {experiments: [three_motions], generate.control_onset_seconds: 1.5}
+      bend_noise0p1: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.1}
+      bend_noise0p3: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3}
+      bend_noise0p3_to_0: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3, crbm.history_noise_final: 0.0}
+      bend_noise0p2: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.2}
+      bend_noise0p3_to_0p15: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3, crbm.history_noise_final: 0.15}
+      bend_noise0p5_to_0: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.5, crbm.history_noise_final: 0.0}
+      bend_onset1p5: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.5}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   # The bottom RBM's training budget over seeds 0-9 (`snakemake study_rbm_seeds`): each variant
   # retrains one experiment's RBM (and the CRBM on its codes) with a neighbour of the shipped
@@ -566,7 +579,7 @@ studies:
                     fill_in.missing_state: encoded}
       thesis_gait: {experiments: [walk_run], crbm.hidden: 20, crbm.learning_rate: 0.001, crbm.epochs: 100,
                     crbm.history_noise: 0.0, rbm.epochs: 1000, rbm.learning_rate: 0.001}
-      thesis_bend: {experiments: [three_motions], crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
+      thesis_bend: {experiments: [three_motions], rbm.sparsity_cost: 0.0, crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
                     crbm.epochs: 100, crbm.cd_k: 1, generate.control_onset_seconds: 0.0}
     seeds: [0, 1, 2, 3, 4]
 
@@ -628,11 +641,11 @@ studies:
                                      crbm.history_noise: 0.35}
       long_training_root_noise0p4: {experiments: [walk_root], rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                     crbm.history_noise: 0.4}
-      long_training_bend_crbm_epochs1200: {experiments: [three_motions], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+      long_training_bend_crbm_epochs1200: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                            crbm.epochs: 1200}
-      long_training_bend_crbm_lr0p02: {experiments: [three_motions], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+      long_training_bend_crbm_lr0p02: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                        crbm.learning_rate: 0.02}
-      long_training_bend_noise0p1: {experiments: [three_motions], rbm.epochs: 3000, rbm.learning_rate: 0.003,
+      long_training_bend_noise0p1: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                     crbm.history_noise: 0.1}
       # CD-5 instead of CD-1, at each experiment's shipped budget: a gradient nearer the
       # likelihood's, for the round trip's feet and swing and for three_motions' trade. It
@@ -640,8 +653,16 @@ studies:
       # three_motions' bend (docs/studies.md), so the shipped RBMs keep CD-1.
       rbm_cd5: {experiments: [walk_root, walk_run, three_motions], rbm.cd_k: 5}
       # Persistent CD (Tieleman 2008) and a sparsity target (Lee et al. 2008) for the bottom
-      # RBM, at each experiment's shipped budget: the issue's last two avenues for the RBM.
+      # RBM, at each experiment's shipped budget. Neither brings the feet or the run's swing to
+      # target (docs/studies.md). PCD learns codes that reconstruct worse (walk_root's round
+      # trip 2.6-3.3 degrees RMS against 0.9-1.0), and the closed loop walks damped (walk_root's
+      # lowest amplitude 0.41-0.55, its feet slide 3.3-4.6x) and loses three_motions' bend
+      # (0 of 48 phases on every seed). Sparsity damps walk_root too (0.54-0.61) and overshoots
+      # the walk's and the run's highest channels (1.66-1.74, 1.32-1.57); at cost 1 the
+      # walk_root model dies out. On three_motions a sparsity of 0.1 at cost 0.1 keeps the held
+      # walk a walk on every seed and the bend (study sparsity, seeds 0-9).
       rbm_pcd: {rbm.persistent: true}
+      rbm_pcd_lr0p001: {experiments: [walk_root], rbm.persistent: true, rbm.learning_rate: 0.001}
       rbm_sparse0p1: {rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
       rbm_sparse1: {rbm.sparsity_target: 0.1, rbm.sparsity_cost: 1.0}
     seeds: [0, 1, 2, 3, 4]
@@ -661,7 +682,9 @@ studies:
       arms60: {experiments: [walk_run], rbm.hidden_of_part: {left_arm: 60, right_arm: 60}}
       hidden60: {rbm.hidden_per_part: 60}
       # The root's six channels (root: velocity) as a sixth part of their own (parts preset
-      # cmu_asf_root) instead of the trunk's: 30 units (hidden_per_part), or 10.
+      # cmu_asf_root) instead of the trunk's: 30 units (hidden_per_part), or 10. With 30 the
+      # feet slide a little less (1.97-2.57 against 2.29-2.86; target 1.5) and 2 seeds' perturbed
+      # walks stop coming back (80 and 11 of 100); with 10 they slide more (2.71-2.92).
       root_part: {experiments: [walk_root], parts: cmu_asf_root}
       root_part10: {experiments: [walk_root], parts: cmu_asf_root, rbm.hidden_of_part: {root: 10}}
     seeds: [0, 1, 2, 3, 4]
@@ -671,16 +694,18 @@ studies:
   # long_training) the walk holds and the bend stays shallow. Budgets between the two, and on
   # the longer-trained RBM a stepped control, more control units and a longer history. None
   # keeps both: the walk holds on the longer budgets and the bend is then reached from
-  # almost no phase (docs/studies.md), so three_motions keeps the thesis's budget.
+  # almost no phase (docs/studies.md), so three_motions keeps the thesis's budget. The
+  # variants keep the thesis's RBM (no sparsity) and the onset of 1 s they were measured
+  # with; `shipped` is the sparse RBM, which keeps both (study sparsity).
   bend_budget:
     experiments: [three_motions]
     variants:
-      rbm_epochs1500: {rbm.epochs: 1500}
-      rbm_epochs2000: {rbm.epochs: 2000}
-      long_training_step: {rbm.epochs: 3000, rbm.learning_rate: 0.003, generate.control_onset_seconds: 0.0}
-      long_training_units6: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 6}
-      long_training_units15: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 15}
-      long_training_order12: {rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.order: 12}
+      rbm_epochs1500: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 1500}
+      rbm_epochs2000: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 2000}
+      long_training_step: {rbm.sparsity_cost: 0.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, generate.control_onset_seconds: 0.0}
+      long_training_units6: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 6}
+      long_training_units15: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 15}
+      long_training_order12: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.order: 12}
     seeds: [0, 1, 2, 3, 4]
 
   # A temporal term at the bottom for the root-velocity walk's feet (`snakemake
@@ -688,7 +713,10 @@ studies:
   # visibles, DESIGN.md "Baselines") on walk_root at its ridge penalties of the baselines
   # study. The RBM's round trip slides the feet whatever its capacity or training
   # (part_units, bottom_rbm); the question is whether a visible term that sees the last frames
-  # keeps a planted foot planted.
+  # keeps a planted foot planted. It helps a little and not enough: the slide ratio is
+  # 2.15-2.45 (tdbn_ar) against the TDBN's 2.29-2.86 and the target's 1.5, the skating share
+  # 0.12-0.18 (one seed of the weakest ridge within 0.103); every claim holds as the TDBN's
+  # (docs/studies.md).
   temporal_bottom:
     experiments: [walk_root]
     variants:
@@ -701,7 +729,11 @@ studies:
   # its top layer's weights are about 0.02, so the observed parts of a frame hardly reach a
   # missing leg's units within the frame and the leg is predicted from the past, two frames
   # behind the truth. A longer training, more top units and less history noise strengthen
-  # the top layer; the walk's claims say what each costs.
+  # the top layer; the walk's claims say what each costs. None reaches nearest neighbour's
+  # 6.46 degrees on the right leg: the best, 50 top units trained 1000 epochs, fills it with
+  # 6.97-7.75 (shipped 7.59-8.16), and then 43-67 of 100 perturbed walks come back and the
+  # walk swings up to 1.43x its training; 50 units at 100 epochs keep the walk's claims and
+  # fill with 7.49-7.95. Less history noise (0.2) fills worse (7.80-8.15) and damps the walk.
   fill_crbm:
     experiments: [walk]
     variants:
@@ -718,11 +750,18 @@ studies:
   sparsity:
     experiments: [three_motions, walk_run]
     variants:
-      sparse0p1: {experiments: [three_motions], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
-      sparse0p1_cost0p05: {experiments: [three_motions], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.05}
-      sparse0p1_cost0p3: {experiments: [three_motions], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.3}
-      sparse0p05: {experiments: [three_motions], rbm.sparsity_target: 0.05, rbm.sparsity_cost: 0.1}
-      sparse0p2: {experiments: [three_motions], rbm.sparsity_target: 0.2, rbm.sparsity_cost: 0.1}
+      # three_motions' former settings: the thesis's RBM, the onset of 1 s
+      no_sparsity_onset1s: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0}
+      sparse0p1: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
+      sparse0p1_cost0p05: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.05}
+      sparse0p1_cost0p3: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.3}
+      sparse0p05: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.05, rbm.sparsity_cost: 0.1}
+      sparse0p2: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.2, rbm.sparsity_cost: 0.1}
+      sparse0p15: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.15, rbm.sparsity_cost: 0.1}
+      sparse0p1_cost0p07: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.07}
+      sparse0p1_cost0p15: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.15}
+      sparse0p1_onset1p5: {experiments: [three_motions], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1,
+                           generate.control_onset_seconds: 1.5}
       gait_sparse0p1_cost0p01: {experiments: [walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.01}
       gait_sparse0p1_cost0p03: {experiments: [walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.03}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

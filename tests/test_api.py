@@ -102,7 +102,7 @@ def test_load_gives_data_models_skeleton_and_settings(opened):
     ("walk_root", "walk_long"),  # root: velocity (62 channels)
     ("walk_run", "walk_to_run"),
     ("walk_run", "ramp_up"),
-    ("three_motions", "bend_complete"),  # generate.control_onset_seconds = 1: the scenarios' onset
+    ("three_motions", "bend_complete"),  # generate.control_onset_seconds = 0.5: the scenarios' onset
     ("three_motions", "bend_interrupted_early"),  # a request cut short by the next one
 ])
 def test_generate_is_the_generate_stage_of_the_same_scenario(project, opened, experiment, scenario):
@@ -226,7 +226,7 @@ def test_a_study_cell_opens_with_its_own_settings(project, opened, tmp_path):
     assert cell.trained.paths == base.trained.paths  # the cell.json's artefacts: the base's files
     schedule = json.loads(generated(project, "three_motions", "bend_complete").attrs["scenario"])["schedule"]
     stepped, eased = cell.generate(control=schedule), base.generate(control=schedule)
-    assert stepped.control[40].max() == 1.0 and eased.control[40].max() < 1.0  # a step, not the 1 s onset
+    assert stepped.control[40].max() == 1.0 and eased.control[40].max() < 1.0  # a step, not the 0.5 s onset
     section = {**cell.settings, "scenarios": {"generate": {"start": "walk", "schedule": schedule}}}
     paths = cell.trained.paths
     out = stages.generate(section, "generate", paths["data"], paths["rbm"], paths["hidden"], paths["crbm"],

@@ -294,7 +294,7 @@ def test_session_reaches_a_new_control_over_the_onset(tiny_model):
     the scenarios' does; a request during the onset starts from where the control had come."""
     import dataclasses
 
-    assert tiny_model.onset_frames == 40  # three_motions' 1 s at 40 fps, from the config
+    assert tiny_model.onset_frames == 20  # three_motions' 0.5 s at 40 fps, from the config
     model = dataclasses.replace(tiny_model, onset_frames=4)
     session = Session(model, model.default_control())
     walk, bend, run = (model.control_vector({"motion": m}) for m in ("walk", "bend", "run"))

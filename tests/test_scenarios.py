@@ -139,10 +139,10 @@ def test_bend_from_every_phase_steps_the_switch_through_one_cycle(config):
     assert switches[0] == 120 and switches[-1] - switches[0] < period
     np.testing.assert_array_equal(runs - switches, 100)  # bend held 2.5 s in every run
     assert np.all(scenario.n_frames - runs >= 120)  # then at least 3 s of running
-    # each run's own control: the bend unit reached over the 1 s onset after its switch, held to its run
+    # each run's own control: the bend unit reached over the 0.5 s onset after its switch, held to its run
     bend_unit = section["control"]["motions"].index("bend")
     onset = onset_frames(section)
-    assert onset == 40
+    assert onset == 20
     for number in (0, 47):
         bend, switch, run = scenario.control[number, :, bend_unit], switches[number], runs[number]
         np.testing.assert_array_equal(bend[:switch], 0)

@@ -365,9 +365,14 @@ experiments:
     # sparse RBM the held walk stays a walk on every seed and the bend is kept (study
     # sparsity, seeds 0-9); a weaker or stronger penalty loses bend phases (cost 0.05-0.07:
     # 3-5 of 10 seeds reach the bend from 90% of phases; 0.15-0.3: 0-1).
+    # The sparse RBM is trained by CD-5 (rbm.cd_k; the thesis: CD-1): with CD-1 the bend is
+    # reached from 90% of the walk's phases on 8 of seeds 0-9 (seeds 6 and 9: 36 and 26 of 48
+    # phases), with CD-5 from all 48 on every seed, and every three_motions claim holds on
+    # seeds 0-9 (study sparsity, its variant cd1 the CD-1 RBM).
     rbm:
       sparsity_target: 0.1
       sparsity_cost: 0.1
+      cd_k: 5
     # The control's onset: a changed control is reached linearly over 0.5 s, from
     # wherever it was, in every scenario and in the player (the thesis switches in one
     # step). After a step the walk state falls, depending on the walk's phase, into the bend
@@ -503,17 +508,15 @@ studies:
     seeds: [0, 1, 2, 3, 4]
   # The bend's onset (`snakemake study_onset`): three_motions reaches a changed control over
   # a time (generate.control_onset_seconds); `step` is the thesis's abrupt switch, the others
-  # a shorter or longer onset. The variants keep the thesis's RBM (rbm.sparsity_cost: 0),
-  # on which these onsets were measured and the onset of 1 s chosen; `shipped` is the sparse
-  # RBM with 0.5 s (study sparsity has the onsets on the sparse RBM). Seeds 5-9 too: which
-  # seeds fail is the model's.
+  # a shorter or longer onset (0.5 s shipped). Generation only: every variant runs the shipped
+  # cells' models. Seeds 5-9 too: which seeds fail is the model's.
   onset:
     experiments: [three_motions]
     variants:
-      step: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 0.0}
-      onset_0s5: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 0.5}
-      onset_1s5: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.5}
-      onset_2s: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 2.0}
+      step: {generate.control_onset_seconds: 0.0}
+      onset_0s5: {generate.control_onset_seconds: 0.5}
+      onset_1s5: {generate.control_onset_seconds: 1.5}
+      onset_2s: {generate.control_onset_seconds: 2.0}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   # The CRBM's settings over seeds 0-9 (`snakemake study_crbm_seeds`): each variant retrains
   # one experiment's CRBM (or regenerates from it) on the shipped cells' bottom RBMs; the
@@ -532,13 +535,13 @@ studies:
       gait_noise0p3: {experiments: [walk_run], crbm.history_noise: 0.3}
       gait_noise0p4_to_0p2: {experiments: [walk_run], crbm.history_noise: 0.4, crbm.history_noise_final: 0.2}
       gait_units3: {experiments: [walk_run], crbm.hidden: 3}
-      bend_noise0p1: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.1}
-      bend_noise0p3: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3}
-      bend_noise0p3_to_0: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3, crbm.history_noise_final: 0.0}
-      bend_noise0p2: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.2}
-      bend_noise0p3_to_0p15: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3, crbm.history_noise_final: 0.15}
-      bend_noise0p5_to_0: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.5, crbm.history_noise_final: 0.0}
-      bend_onset1p5: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.5}
+      bend_noise0p1: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.1}
+      bend_noise0p3: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3}
+      bend_noise0p3_to_0: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3, crbm.history_noise_final: 0.0}
+      bend_noise0p2: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.2}
+      bend_noise0p3_to_0p15: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.3, crbm.history_noise_final: 0.15}
+      bend_noise0p5_to_0: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, crbm.history_noise: 0.5, crbm.history_noise_final: 0.0}
+      bend_onset1p5: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.5}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
   # The bottom RBM's training budget over seeds 0-9 (`snakemake study_rbm_seeds`): each variant
   # retrains one experiment's RBM (and the CRBM on its codes) with a neighbour of the shipped
@@ -579,7 +582,7 @@ studies:
                     fill_in.missing_state: encoded}
       thesis_gait: {experiments: [walk_run], crbm.hidden: 20, crbm.learning_rate: 0.001, crbm.epochs: 100,
                     crbm.history_noise: 0.0, rbm.epochs: 1000, rbm.learning_rate: 0.001}
-      thesis_bend: {experiments: [three_motions], rbm.sparsity_cost: 0.0, crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
+      thesis_bend: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, crbm.hidden: 21, crbm.order: 3, crbm.learning_rate: 0.001,
                     crbm.epochs: 100, crbm.cd_k: 1, generate.control_onset_seconds: 0.0}
     seeds: [0, 1, 2, 3, 4]
 
@@ -594,11 +597,13 @@ studies:
   # The budget (rbm.epochs, rbm.learning_rate): at 1000 epochs of 1e-3 the RBM is still
   # learning (its round trip improves with more), so longer and faster trainings, at each
   # experiment's own std; the long_training_bend_* variants retune three_motions' CRBM on
-  # the longer-trained RBM. Study rbm_seeds takes the chosen budgets over seeds 0-9.
+  # the longer-trained RBM. Study rbm_seeds takes the chosen budgets over seeds 0-9. The
+  # budgets and trainings set for every experiment leave three_motions out: its RBM's are in
+  # studies bend_budget and sparsity.
   bottom_rbm:
     experiments: [walk, walk_root, walk_run, three_motions]
     variants:
-      thesis_budget: {rbm.epochs: 1000, rbm.learning_rate: 0.001}
+      thesis_budget: {experiments: [walk, walk_root, walk_run], rbm.epochs: 1000, rbm.learning_rate: 0.001}
       unit_variance: {experiments: [walk_root], rbm.visible_std: 1.0, rbm.epochs: 1000, rbm.learning_rate: 0.001}
       visible_std_0p5: {experiments: [walk, walk_root, walk_run], rbm.visible_std: 0.5, rbm.epochs: 1000,
                         rbm.learning_rate: 0.001}
@@ -624,11 +629,11 @@ studies:
                                       rbm.epochs: 1000, rbm.learning_rate: 0.001}
       visible_std_0p5_root_noise0p4: {experiments: [walk_root], rbm.visible_std: 0.5, crbm.history_noise: 0.4,
                                       rbm.epochs: 1000, rbm.learning_rate: 0.001}
-      rbm_epochs3000: {rbm.epochs: 3000, rbm.learning_rate: 0.001}
-      rbm_lr0p003: {rbm.epochs: 1000, rbm.learning_rate: 0.003}
-      long_training: {rbm.epochs: 3000, rbm.learning_rate: 0.003}
-      rbm_epochs3000_lr0p01: {rbm.epochs: 3000, rbm.learning_rate: 0.01}
-      rbm_epochs10000_lr0p003: {rbm.epochs: 10000, rbm.learning_rate: 0.003}
+      rbm_epochs3000: {experiments: [walk, walk_root, walk_run], rbm.epochs: 3000, rbm.learning_rate: 0.001}
+      rbm_lr0p003: {experiments: [walk, walk_root, walk_run], rbm.epochs: 1000, rbm.learning_rate: 0.003}
+      long_training: {experiments: [walk, walk_root, walk_run], rbm.epochs: 3000, rbm.learning_rate: 0.003}
+      rbm_epochs3000_lr0p01: {experiments: [walk, walk_root, walk_run], rbm.epochs: 3000, rbm.learning_rate: 0.01}
+      rbm_epochs10000_lr0p003: {experiments: [walk, walk_root, walk_run], rbm.epochs: 10000, rbm.learning_rate: 0.003}
       visible_std_0p5_long_training: {experiments: [walk, walk_run], rbm.visible_std: 0.5, rbm.epochs: 3000,
                                       rbm.learning_rate: 0.003}
       visible_std_0p3_long_training: {experiments: [walk, walk_root, walk_run], rbm.visible_std: 0.3,
@@ -641,30 +646,32 @@ studies:
                                      crbm.history_noise: 0.35}
       long_training_root_noise0p4: {experiments: [walk_root], rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                     crbm.history_noise: 0.4}
-      long_training_bend_crbm_epochs1200: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
+      long_training_bend_crbm_epochs1200: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                            crbm.epochs: 1200}
-      long_training_bend_crbm_lr0p02: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
+      long_training_bend_crbm_lr0p02: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                        crbm.learning_rate: 0.02}
-      long_training_bend_noise0p1: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
+      long_training_bend_noise0p1: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003,
                                     crbm.history_noise: 0.1}
       # CD-5 instead of CD-1, at each experiment's shipped budget: a gradient nearer the
       # likelihood's, for the round trip's feet and swing and for three_motions' trade. It
-      # meets none of those targets and costs walk_root's swing, walk_run's run -> walk and
-      # three_motions' bend (docs/studies.md), so the shipped RBMs keep CD-1.
+      # meets none of those targets and costs walk_root's swing and walk_run's run -> walk
+      # (docs/studies.md), so walk_root's and walk_run's RBMs keep CD-1. On three_motions'
+      # former RBM it lost the bend; its sparse RBM is trained by CD-5 (see there).
       rbm_cd5: {experiments: [walk_root, walk_run, three_motions], rbm.cd_k: 5}
       # Persistent CD (Tieleman 2008) and a sparsity target (Lee et al. 2008) for the bottom
       # RBM, at each experiment's shipped budget. Neither brings the feet or the run's swing to
       # target (docs/studies.md). PCD learns codes that reconstruct worse (walk_root's round
       # trip 2.6-3.3 degrees RMS against 0.9-1.0), and the closed loop walks damped (walk_root's
-      # lowest amplitude 0.41-0.55, its feet slide 3.3-4.6x) and loses three_motions' bend
-      # (0 of 48 phases on every seed). Sparsity damps walk_root too (0.54-0.61) and overshoots
-      # the walk's and the run's highest channels (1.66-1.74, 1.32-1.57); at cost 1 the
-      # walk_root model dies out. On three_motions a sparsity of 0.1 at cost 0.1 keeps the held
-      # walk a walk on every seed and the bend (study sparsity, seeds 0-9).
-      rbm_pcd: {rbm.persistent: true}
+      # lowest amplitude 0.41-0.55, its feet slide 3.3-4.6x; at a rate of 1e-3, 0.55-0.69 and
+      # 2.8-3.6x).
+      # Sparsity damps walk_root too (0.54-0.61) and overshoots the walk's and the run's highest
+      # channels (1.66-1.74, 1.32-1.57); at cost 1 the walk_root model dies out. On
+      # three_motions a sparsity of 0.1 at cost 0.1 keeps the held walk a walk and the bend,
+      # and three_motions ships it (study sparsity, seeds 0-9).
+      rbm_pcd: {experiments: [walk, walk_root, walk_run], rbm.persistent: true}
       rbm_pcd_lr0p001: {experiments: [walk_root], rbm.persistent: true, rbm.learning_rate: 0.001}
-      rbm_sparse0p1: {rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
-      rbm_sparse1: {rbm.sparsity_target: 0.1, rbm.sparsity_cost: 1.0}
+      rbm_sparse0p1: {experiments: [walk, walk_root, walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
+      rbm_sparse1: {experiments: [walk, walk_root, walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 1.0}
     seeds: [0, 1, 2, 3, 4]
 
   # More hidden units where the fidelity targets miss (`snakemake study_part_units`): the legs
@@ -700,12 +707,12 @@ studies:
   bend_budget:
     experiments: [three_motions]
     variants:
-      rbm_epochs1500: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 1500}
-      rbm_epochs2000: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 2000}
-      long_training_step: {rbm.sparsity_cost: 0.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, generate.control_onset_seconds: 0.0}
-      long_training_units6: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 6}
-      long_training_units15: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 15}
-      long_training_order12: {rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.order: 12}
+      rbm_epochs1500: {rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 1500}
+      rbm_epochs2000: {rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 2000}
+      long_training_step: {rbm.cd_k: 1, rbm.sparsity_cost: 0.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, generate.control_onset_seconds: 0.0}
+      long_training_units6: {rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 6}
+      long_training_units15: {rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.hidden: 15}
+      long_training_order12: {rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0, rbm.epochs: 3000, rbm.learning_rate: 0.003, crbm.order: 12}
     seeds: [0, 1, 2, 3, 4]
 
   # A temporal term at the bottom for the root-velocity walk's feet (`snakemake
@@ -751,17 +758,19 @@ studies:
     experiments: [three_motions, walk_run]
     variants:
       # three_motions' former settings: the thesis's RBM, the onset of 1 s
-      no_sparsity_onset1s: {experiments: [three_motions], rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0}
-      sparse0p1: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
-      sparse0p1_cost0p05: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.05}
-      sparse0p1_cost0p3: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.3}
-      sparse0p05: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.05, rbm.sparsity_cost: 0.1}
-      sparse0p2: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.2, rbm.sparsity_cost: 0.1}
-      sparse0p15: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.15, rbm.sparsity_cost: 0.1}
-      sparse0p1_cost0p07: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.07}
-      sparse0p1_cost0p15: {experiments: [three_motions], generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.15}
-      sparse0p1_onset1p5: {experiments: [three_motions], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1,
+      no_sparsity_onset1s: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_cost: 0.0, generate.control_onset_seconds: 1.0}
+      sparse0p1: {experiments: [three_motions], rbm.cd_k: 1, generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
+      sparse0p1_cost0p05: {experiments: [three_motions], rbm.cd_k: 1, generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.05}
+      sparse0p1_cost0p3: {experiments: [three_motions], rbm.cd_k: 1, generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.3}
+      sparse0p05: {experiments: [three_motions], rbm.cd_k: 1, generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.05, rbm.sparsity_cost: 0.1}
+      sparse0p2: {experiments: [three_motions], rbm.cd_k: 1, generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.2, rbm.sparsity_cost: 0.1}
+      sparse0p15: {experiments: [three_motions], rbm.cd_k: 1, generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.15, rbm.sparsity_cost: 0.1}
+      sparse0p1_cost0p07: {experiments: [three_motions], rbm.cd_k: 1, generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.07}
+      sparse0p1_cost0p15: {experiments: [three_motions], rbm.cd_k: 1, generate.control_onset_seconds: 1.0, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.15}
+      sparse0p1_onset1p5: {experiments: [three_motions], rbm.cd_k: 1, rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1,
                            generate.control_onset_seconds: 1.5}
+      # the sparse RBM trained by CD-1, as the variants above (the shipped one: CD-5)
+      cd1: {experiments: [three_motions], rbm.cd_k: 1}
       gait_sparse0p1_cost0p01: {experiments: [walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.01}
       gait_sparse0p1_cost0p03: {experiments: [walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.03}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

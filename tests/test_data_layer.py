@@ -73,8 +73,10 @@ def test_section_overlays_defaults_and_hashes_stably(config):
     assert section["crbm"]["hidden"] == own["hidden"] and section["crbm"]["order"] == own["order"]
     # keys the experiment does not set come from the defaults
     assert section["crbm"]["momentum"] == config["defaults"]["crbm"]["momentum"]
-    # and what neither sets from the schema's default:, under the config's own
-    assert section["rbm"] == {"mask": "block", "visible_std": 1.0, **config["defaults"]["rbm"]}
+    # and what neither sets from the schema's default:, under the config's own and the experiment's
+    assert section["rbm"] == {"mask": "block", "visible_std": 1.0, **config["defaults"]["rbm"],
+                              **config["experiments"]["three_motions"]["rbm"]}
+    assert section["rbm"]["cd_k"] == 5 != config["defaults"]["rbm"]["cd_k"]
     assert section["crbm"]["precision"] == config["defaults"]["crbm"]["precision"] == "float32"  # not float64
     assert (section["model"], section["root"], section["crbm"]["history_noise"]) == ("tdbn", "none", 0.0)
     assert section["scenarios"]["bend_hold"]["runs"] == 1

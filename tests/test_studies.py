@@ -97,7 +97,9 @@ def test_no_work_done_twice(config):
         for variant in ("step", "onset_0s5", "onset_1s5", "onset_2s"):
             cell = owners[f"studies/onset/{variant}/seed{seed}/three_motions"]
             assert cell["rbm.h5"] == cell["crbm.h5"] == owner
-            assert cell["generated/bend_complete.h5"] == f"studies/onset/{variant}/seed{seed}/three_motions"
+            # onset_0s5 is the shipped onset: its motions are the shipped cell's, not made again
+            own = owner if variant == "onset_0s5" else f"studies/onset/{variant}/seed{seed}/three_motions"
+            assert cell["generated/bend_complete.h5"] == own
     # a visible CRBM has no RBM, and its CRBM is its own; the two-layer model adds a second
     # CRBM; the TDBN with a visible autoregressive term shares the TDBN's RBM, not its CRBM
     visible = owners["studies/baselines/visible_crbm/seed0/walk"]

@@ -672,6 +672,7 @@ studies:
       rbm_pcd_lr0p001: {experiments: [walk_root], rbm.persistent: true, rbm.learning_rate: 0.001}
       rbm_sparse0p1: {experiments: [walk, walk_root, walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
       rbm_sparse1: {experiments: [walk, walk_root, walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 1.0}
+      rbm_balanced: {experiments: [walk_run], rbm.balance_clips: true}
     seeds: [0, 1, 2, 3, 4]
 
   # More hidden units where the fidelity targets miss (`snakemake study_part_units`): the legs

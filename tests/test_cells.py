@@ -162,7 +162,10 @@ def test_an_rbm_setting_at_its_neutral_value_keeps_the_rbm_key_and_any_other_val
 
     walk = sections["walk"]
     key = stage_keys(walk)["rbm.h5"]
-    neutral = {"persistent": False, "sparsity_cost": 0.0, "sparsity_target": 0.3}
+    neutral = {"persistent": False, "sparsity_cost": 0.0, "sparsity_target": 0.3, "balance_clips": False}
     assert stage_keys({**walk, "rbm": {**walk["rbm"], **neutral}})["rbm.h5"] == key
-    for change in ({"persistent": True}, {"sparsity_cost": 0.1}, {"sparsity_cost": 0.1, "sparsity_target": 0.2}):
+    absent = {key: value for key, value in walk["rbm"].items() if key not in neutral}
+    assert stage_keys({**walk, "rbm": absent})["rbm.h5"] == key
+    for change in ({"persistent": True}, {"sparsity_cost": 0.1}, {"sparsity_cost": 0.1, "sparsity_target": 0.2},
+                   {"balance_clips": True}):
         assert stage_keys({**walk, "rbm": {**walk["rbm"], **change}})["rbm.h5"] != key, change

@@ -206,6 +206,31 @@ def test_training_stages_train_in_the_configured_precision(config, cmu_root, tmp
         assert double_key != single_key, name
 
 
+def test_balanced_rows_give_every_clip_the_longest_clips_count():
+    """A clip of 3 frames beside one of 5 is repeated from its start: 0 1 2 0 1."""
+    clip_index = np.array([0, 0, 0, 0, 0, 1, 1, 1])
+    assert stages.balanced_rows(clip_index).tolist() == [0, 1, 2, 3, 4, 5, 6, 7, 5, 6]
+    assert stages.balanced_rows(np.zeros(4, dtype=int)).tolist() == [0, 1, 2, 3]
+
+
+def test_balance_clips_trains_walk_run_on_as_many_run_frames_as_walk_frames(config, cmu_root, tmp_path, capsys):
+    """rbm.balance_clips on the real walk and run: the log names the balanced count (twice the
+    walk's frames) and the RBM differs from the one trained on every frame once."""
+    import h5py
+
+    weights = {}
+    for balance in (False, True):
+        section = _section(config, "walk_run", **{"rbm.balance_clips": balance})
+        _tiny(section, cmu_root, tmp_path / str(balance))
+        with h5py.File(tmp_path / str(balance) / "rbm.h5") as f:
+            weights[balance] = f["weights"][()]
+        with h5py.File(tmp_path / str(balance) / "data.h5") as f:
+            counts = np.bincount(f["clip_index"][()])
+    err = capsys.readouterr().err
+    assert f"rbm.balance_clips: {2 * counts.max()} training frames" in err and counts.min() < counts.max()
+    assert not np.array_equal(weights[False], weights[True])
+
+
 def test_replay_without_any_period_names_its_delay(cmu_root, tmp_path):
     """A clip too short to hold a cycle: the replay's delay in cycles has no length (found by the fuzz)."""
     config = config_fuzz.smoke_config()

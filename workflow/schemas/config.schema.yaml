@@ -25,9 +25,10 @@ $defs:
       batch_size: {type: integer, minimum: 1}
       epochs: {type: integer, minimum: 1}
       cd_k: {type: integer, minimum: 1}
-      persistent: {type: boolean, description: "persistent CD (Tieleman 2008): the negative phase carries on fantasy chains instead of starting at the data (absent: false, CD-k as the thesis)"}
-      sparsity_target: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "the hidden units' mean activation the sparsity penalty pulls to (absent: 0.1; only with sparsity_cost)"}
-      sparsity_cost: {type: number, minimum: 0, description: "weight of the sparsity penalty on the hidden biases (absent: 0, none, the thesis)"}
+      persistent: {type: boolean, default: false, description: "persistent CD (Tieleman 2008): the negative phase carries on fantasy chains instead of starting at the data (false: CD-k from the data, the thesis)"}
+      sparsity_target: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.1, description: "the hidden units' mean activation the sparsity penalty pulls to (only with sparsity_cost)"}
+      sparsity_cost: {type: number, minimum: 0, default: 0.0, description: "weight of the sparsity penalty on the hidden biases (0: none, the thesis)"}
+      balance_clips: {type: boolean, default: false, description: "train the RBM on every clip's frames repeated to the longest clip's count, so that each clip weighs the same (false: every frame once, the thesis)"}
       visible_std: {type: number, exclusiveMinimum: 0, default: 1.0, description: "std of the RBM's Gaussian visibles on the normalised angles (1: unit variance, the thesis); smaller makes the hidden units explain more of each frame (rbm.h5 stores it as visible_std)"}
       precision: {enum: [float64, float32], default: float64, description: "floating point of the RBM's training; the stored model is float64 either way"}
   crbm:

@@ -16,7 +16,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from tdbn.experiments.config import TDBN_MODELS, control_units, model_of
+from tdbn.experiments.config import TDBN_MODELS, control_units, model_of, schema_defaults
 from tdbn.experiments.studies import RESERVED, SHIPPED, all_sections
 from tdbn.hashing import config_sha256
 
@@ -39,16 +39,21 @@ FILL_MOTION_KEYS = ("asf", "amc", "sha256", "asf_sha256", "from_frame")
 FILL_MODEL_KEYS = ("iterations", "mode", "chains", "observed", "missing_state")
 
 
+#: The RBM settings that came after the thesis's, each with the schema default that changes nothing,
+#: and the settings that mean nothing without it (``sparsity_target`` without ``sparsity_cost``).
+NEUTRAL_RBM_KEYS = {"persistent": (), "sparsity_cost": ("sparsity_target",), "balance_clips": ()}
+
+
 def rbm_key_settings(rbm: dict[str, Any]) -> dict[str, Any]:
-    """The RBM's settings as its key sees them: a setting at the value that changes nothing
-    (``persistent: false``; ``sparsity_cost: 0``, and then ``sparsity_target``) is left out, as if
-    absent, so that a variant may pin the thesis's training without splitting its artefacts."""
+    """The RBM's settings as its key sees them: a key of :data:`NEUTRAL_RBM_KEYS` at its schema
+    default is left out, as if absent, so that the artefacts built before it existed keep their
+    key and a variant may pin the thesis's training without splitting its artefacts."""
+    defaults = schema_defaults("rbm")
     rbm = dict(rbm)
-    if rbm.get("persistent") is False:
-        del rbm["persistent"]
-    if rbm.get("sparsity_cost", 0) == 0:
-        rbm.pop("sparsity_cost", None)
-        rbm.pop("sparsity_target", None)
+    for key, dependents in NEUTRAL_RBM_KEYS.items():
+        if rbm.get(key, defaults[key]) == defaults[key]:
+            for name in (key, *dependents):
+                rbm.pop(name, None)
     return rbm
 
 

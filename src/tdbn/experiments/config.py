@@ -442,14 +442,14 @@ def _gb(n_bytes: float) -> str:
     return f"{n_bytes / 1e9:.3g} GB"
 
 
-def hidden_units_of_parts(rbm: dict[str, Any], parts_with_channels) -> list[int]:
+def hidden_units_of_parts(rbm: dict[str, Any], parts_present) -> list[int]:
     """The bottom RBM's hidden units of each part of :data:`tdbn.motion.parts.PARTS`, in
-    order: none for a part not in ``parts_with_channels`` (names), else ``rbm.hidden_of_part``'s
+    order: none for a part not in ``parts_present`` (names), else ``rbm.hidden_of_part``'s
     count where it names the part, else ``rbm.hidden_per_part``."""
     from tdbn.motion.parts import PARTS
 
     return [int((rbm.get("hidden_of_part") or {}).get(part, rbm["hidden_per_part"]))
-            if part in parts_with_channels else 0 for part in PARTS]
+            if part in parts_present else 0 for part in PARTS]
 
 
 def parts_with_channels(section: dict[str, Any]) -> set[str]:

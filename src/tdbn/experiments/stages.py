@@ -165,6 +165,15 @@ def _training_params(spec: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def balanced_rows(clip_index: np.ndarray) -> np.ndarray:
+    """The rows of the training frames that give every clip as many frames as the longest one:
+    each clip's rows in order, repeated from its start until that count (``rbm.balance_clips``).
+    A clip of 58 frames beside one of 115 is seen twice per epoch, less one frame."""
+    clips = [np.flatnonzero(clip_index == clip) for clip in np.unique(clip_index)]
+    longest = max(len(rows) for rows in clips)
+    return np.concatenate([np.resize(rows, longest) for rows in clips])
+
+
 def _parts_of(data) -> set[str]:
     """The parts with channels in ``data.h5``."""
     return {PARTS[index] for index in np.unique(data["part"])}
@@ -179,15 +188,18 @@ def train_rbm(section: dict[str, Any], data_path: str | Path, output: str | Path
     mask = block_mask(data["part"], hidden_units_of_parts(spec, _parts_of(data)), n_parts=len(PARTS))
     if spec["mask"] == "dense":  # the ablation: every angle sees every hidden unit
         mask = np.ones_like(mask)
-    # persistent and sparsity have no schema default: absent, they leave the stage key as it was
     settings = CDSettings(n_hidden=mask.shape[1], random_state=stage_seed(section, "rbm"), verbose=True,
-                          visible_std=spec["visible_std"], persistent=spec.get("persistent", False),
-                          sparsity_target=spec.get("sparsity_target", 0.1),
-                          sparsity_cost=spec.get("sparsity_cost", 0.0), **_training_params(spec))
+                          visible_std=spec["visible_std"], persistent=spec["persistent"],
+                          sparsity_target=spec["sparsity_target"], sparsity_cost=spec["sparsity_cost"],
+                          **_training_params(spec))
+    frames = np.asarray(data["normalized"], dtype=np.float64)
+    if spec["balance_clips"]:
+        frames = frames[balanced_rows(data["clip_index"])]
+        log(f"{section['experiment']}: rbm.balance_clips: {len(frames)} training frames, every clip as many as the longest")
     # data.h5's angles are finite float64 by construction: the estimator's input checks would
     # only cost the scikit-learn import (GaussianBernoulliRBM.fit runs the same fit_rbm)
     with _naming(section, "rbm"):
-        model = SimpleNamespace(**fit_rbm(settings, np.asarray(data["normalized"], dtype=np.float64), mask))
+        model = SimpleNamespace(**fit_rbm(settings, frames, mask))
     log(f"{section['experiment']}: RBM {mask.shape[0]}x{mask.shape[1]}, {int(mask.sum())} edges, "
         f"final reconstruction error {model.reconstruction_error_[-1]:.4f}")
     return artifacts.write_artifact(

@@ -672,6 +672,10 @@ studies:
       rbm_pcd_lr0p001: {experiments: [walk_root], rbm.persistent: true, rbm.learning_rate: 0.001}
       rbm_sparse0p1: {experiments: [walk, walk_root, walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.1}
       rbm_sparse1: {experiments: [walk, walk_root, walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 1.0}
+      # Each clip weighed the same (rbm.balance_clips: walk_run's 58-frame run seen twice per
+      # epoch beside its 115-frame walk): the run's lowest channel 0.46-0.48 (from 0.43-0.47),
+      # its round trip 2.44-2.53 degrees (from 2.51-2.60), every claim kept; the walk's lowest
+      # channel 0.67-0.75. Study gait_swing builds on it.
       rbm_balanced: {experiments: [walk_run], rbm.balance_clips: true}
     seeds: [0, 1, 2, 3, 4]
 
@@ -774,4 +778,61 @@ studies:
       cd1: {experiments: [three_motions], rbm.cd_k: 1}
       gait_sparse0p1_cost0p01: {experiments: [walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.01}
       gait_sparse0p1_cost0p03: {experiments: [walk_run], rbm.sparsity_target: 0.1, rbm.sparsity_cost: 0.03}
+    seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+
+  # walk_run's two gaits' swing (`snakemake study_gait_swing`, seeds 0-4): a sharper bottom
+  # RBM, each clip weighed the same (rbm.balance_clips), and the CRBM's control re-tuned for
+  # it. On seed 0 the shipped RBM's round trip alone swings the run's channels 0.79 of training
+  # at the median and 0.44 at the lowest (lhumerus.rz); at visible std 0.5 it keeps 0.95 at the
+  # median, but with the 2 control units the sharper model is bistable at every gait
+  # parameter (study bottom_rbm: run -> walk never completes). The control layer is a gain
+  # (see walk_run): 10 units switch again. The frontier, seeds 0-4:
+  # - std 0.5, 10 units: the walk's swing within [0.8, 1.25] on every seed (0.80-0.90 /
+  #   1.16-1.20), transitions in 11-15 frames, hysteresis 0.20-0.25; the run's lowest channel
+  #   0.58-0.75. Its run fails on the right hand (rthumb.rz, rhand.rz, rwrist.ry, which swing
+  #   2.2-2.4 degrees in training): over the channels that swing 3 degrees or more its lowest
+  #   is 0.81-0.85 (results/studies/gait_swing/std0p5_units10/seed*/walk_run/metrics/
+  #   periodic_amplitude.csv). Unbalanced, the walk's highest channel overshoots (2/5).
+  # - sharper (std 0.4, 0.3): the run's lowest 0.69-0.81, but the walk's highest channel
+  #   passes 1.25 and run -> walk takes 24-63 frames, each on 2-4 seeds of 5.
+  # - 5 units switch walk -> run in 28-34 frames; 15 and 20 units lose the sweep's bistable
+  #   range on every seed (hysteresis 0.08-0.14 and 0-0.09); history noise 0.1 damps the walk (0.69-0.77), 0.35 overshoots it.
+  # The shipped walk_run keeps its unit-variance RBM and 2 units: over ten seeds (study
+  # gait_swing_seeds) std 0.5 with 10 units holds the walk's swing 10/10 and every claim but
+  # the sweep's bistable range, 8/10 (seeds 0 and 5: the 21-level sweep finds no bistable
+  # level inside a hysteresis of 0.2), under target 1's 9 of 10.
+  gait_swing:
+    experiments: [walk_run]
+    variants:
+      std0p5_units5: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 5}
+      std0p5_units5_noise0p1: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 5, crbm.history_noise: 0.1}
+      std0p5_units10: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10}
+      std0p5_units10_noise0p1: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.1}
+      std0p7_balanced: {rbm.visible_std: 0.7, rbm.balance_clips: true}
+      std0p7_units5: {rbm.visible_std: 0.7, rbm.balance_clips: true, crbm.hidden: 5}
+      std0p5_units10_unbalanced: {rbm.visible_std: 0.5, crbm.hidden: 10}
+      std0p4_units10: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 10}
+      std0p3_units10: {rbm.visible_std: 0.3, rbm.balance_clips: true, crbm.hidden: 10}
+      std0p5_units20: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 20}
+      std0p5_units10_arms60: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10,
+                              rbm.hidden_of_part: {left_arm: 60, right_arm: 60}}
+      std0p5_units10_noise0p35: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.35}
+      std0p5_units10_epochs200: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.epochs: 200}
+      std0p5_units15: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 15}
+      std0p45_units10: {rbm.visible_std: 0.45, rbm.balance_clips: true, crbm.hidden: 10}
+      std0p4_units15: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 15}
+      std0p4_units10_noise0p2: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.2}
+      std0p4_units10_noise0p3: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3}
+    seeds: [0, 1, 2, 3, 4]
+
+  # study gait_swing's frontier over ten seeds (`snakemake study_gait_swing_seeds`): std 0.5
+  # with 10 units above; std 0.45 loses run -> walk on 3 seeds and the walk's highest channel on
+  # 5; std 0.4 at noise 0.3 brings the run's lowest channel to 0.80 on 3 of 10 and loses
+  # run -> walk on 5 and the walk's highest channel on 7.
+  gait_swing_seeds:
+    experiments: [walk_run]
+    variants:
+      std0p5_units10: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10}
+      std0p45_units10: {rbm.visible_std: 0.45, rbm.balance_clips: true, crbm.hidden: 10}
+      std0p4_units10_noise0p3: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

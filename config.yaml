@@ -799,8 +799,9 @@ studies:
   #   range on every seed (hysteresis 0.08-0.14 and 0-0.09); history noise 0.1 damps the walk (0.69-0.77), 0.35 overshoots it.
   # The shipped walk_run keeps its unit-variance RBM and 2 units: over ten seeds (study
   # gait_swing_seeds) std 0.5 with 10 units holds the walk's swing 10/10 and every claim but
-  # the sweep's bistable range, 8/10 (seeds 0 and 5: the 21-level sweep finds no bistable
-  # level inside a hysteresis of 0.2), under target 1's 9 of 10.
+  # the sweep's bistable range, 8/10, under target 1's 9 of 10: on seeds 0 and 5 the 21-level
+  # sweep finds no level where both gaits persist (on the others the range is one or two
+  # levels, 0.45-0.5), though the ramps' switch levels lie 0.20 apart.
   gait_swing:
     experiments: [walk_run]
     variants:

@@ -15,7 +15,7 @@ from tdbn.motion import cmu, dataset
 from tdbn.experiments import stages
 from tdbn.motion.acclaim import read_asf
 from tdbn.cli import main
-from tdbn.experiments.config import ConfigError, experiment_section, load_config, validate_config
+from tdbn.experiments.config import ConfigError, experiment_section, load_config, schema_defaults, validate_config
 
 REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
@@ -74,8 +74,9 @@ def test_section_overlays_defaults_and_hashes_stably(config):
     # keys the experiment does not set come from the defaults
     assert section["crbm"]["momentum"] == config["defaults"]["crbm"]["momentum"]
     # and what neither sets from the schema's default:, under the config's own and the experiment's
-    assert section["rbm"] == {"mask": "block", "visible_std": 1.0, **config["defaults"]["rbm"],
-                              **config["experiments"]["three_motions"]["rbm"]}
+    schema = schema_defaults("rbm")
+    assert schema["mask"] == "block" and schema["visible_std"] == 1.0 and schema["balance_clips"] is False
+    assert section["rbm"] == {**schema, **config["defaults"]["rbm"], **config["experiments"]["three_motions"]["rbm"]}
     assert section["rbm"]["cd_k"] == 5 != config["defaults"]["rbm"]["cd_k"]
     assert section["crbm"]["precision"] == config["defaults"]["crbm"]["precision"] == "float32"  # not float64
     assert (section["model"], section["root"], section["crbm"]["history_noise"]) == ("tdbn", "none", 0.0)

@@ -795,13 +795,18 @@ studies:
   #   periodic_amplitude.csv). Unbalanced, the walk's highest channel overshoots (2/5).
   # - sharper (std 0.4, 0.3): the run's lowest 0.69-0.81, but the walk's highest channel
   #   passes 1.25 and run -> walk takes 24-63 frames, each on 2-4 seeds of 5.
-  # - 5 units switch walk -> run in 28-34 frames; 15 and 20 units lose the sweep's bistable
-  #   range on every seed (hysteresis 0.08-0.14 and 0-0.09); history noise 0.1 damps the walk (0.69-0.77), 0.35 overshoots it.
-  # The shipped walk_run keeps its unit-variance RBM and 2 units: over ten seeds (study
-  # gait_swing_seeds) std 0.5 with 10 units holds the walk's swing 10/10 and every claim but
-  # the sweep's bistable range, 8/10, under target 1's 9 of 10: on seeds 0 and 5 the 21-level
-  # sweep finds no level where both gaits persist (on the others the range is one or two
-  # levels, 0.45-0.5), though the ramps' switch levels lie 0.20 apart.
+  # - 5 units switch walk -> run in 28-34 frames; 8 units damp the walk (its lowest channel
+  #   0.74-0.91), 12 lose the sweep's bistable range on 4 seeds, 15 and 20 on every seed
+  #   (hysteresis 0.08-0.14 and 0-0.09). History noise 0.1 damps the walk (0.69-0.77); 0.3
+  #   brings the bistable range back on every seed and the walk's highest channel to 1.20-1.26;
+  #   0.35 overshoots it (1.25-1.34).
+  # The shipped walk_run keeps its unit-variance RBM and 2 units, whose claims all hold 10/10.
+  # Over ten seeds (study gait_swing_seeds) std 0.5 with 10 units holds the walk's swing 10/10
+  # and every claim but the sweep's bistable range, 8/10, under target 1's 9 of 10: on seeds 0
+  # and 5 the 21-level sweep finds no level where both gaits persist (on the others the range
+  # is one or two levels, 0.45-0.5), though the ramps' switch levels lie 0.20 apart. At history
+  # noise 0.3 the bistable range holds 10/10, run -> walk 9/10 (57 frames on seed 6), the walk's
+  # lowest channel 10/10 and its highest 7/10 (1.20-1.35); the run's lowest stays 0.59-0.76.
   gait_swing:
     experiments: [walk_run]
     variants:
@@ -824,6 +829,10 @@ studies:
       std0p4_units15: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 15}
       std0p4_units10_noise0p2: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.2}
       std0p4_units10_noise0p3: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3}
+      std0p5_units10_noise0p3: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3}
+      std0p5_units8: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 8}
+      std0p5_units12: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 12}
+      std0p5_units8_noise0p3: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 8, crbm.history_noise: 0.3}
     seeds: [0, 1, 2, 3, 4]
 
   # study gait_swing's frontier over ten seeds (`snakemake study_gait_swing_seeds`): std 0.5
@@ -836,4 +845,5 @@ studies:
       std0p5_units10: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10}
       std0p45_units10: {rbm.visible_std: 0.45, rbm.balance_clips: true, crbm.hidden: 10}
       std0p4_units10_noise0p3: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3}
+      std0p5_units10_noise0p3: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

@@ -746,6 +746,15 @@ studies:
   # 6.97-7.75 (shipped 7.59-8.16), and then 43-67 of 100 perturbed walks come back and the
   # walk swings up to 1.43x its training; 50 units at 100 epochs keep the walk's claims and
   # fill with 7.49-7.95. Less history noise (0.2) fills worse (7.80-8.15) and damps the walk.
+  # More history noise does the opposite (as we read it, trained on a past that tells it
+  # little, the top layer learns to carry a frame's observed parts to its missing ones): 50 units, 1000
+  # epochs at noise 0.8 fill the right leg with 6.15-6.57 and at noise 1.0 with 6.16-6.45
+  # (every seed under 6.46); 100 units, 2000 epochs at noise 1.0 fill both parts under nearest
+  # neighbour on every seed, in RMS (right leg 6.12-6.41, upper body 5.51-5.67 against 5.97)
+  # and in cumulative error. None of these is a walk any more: on no seed is the period within
+  # 10% of training's (1.24-2.6 times it, or no period at all), and 2-90 of 100 perturbed walks
+  # come back. Ending the noise at 0.4 (history_noise_final) keeps the walk's highest channel
+  # but neither its basin nor the fill (6.49-6.96). The shipped CRBM stays the generator's.
   fill_crbm:
     experiments: [walk]
     variants:
@@ -754,6 +763,16 @@ studies:
       crbm_hidden50: {crbm.hidden: 50}
       crbm_hidden50_epochs1000: {crbm.hidden: 50, crbm.epochs: 1000}
       noise0p2: {crbm.history_noise: 0.2}
+      crbm_hidden50_epochs1000_noise0p6: {crbm.hidden: 50, crbm.epochs: 1000, crbm.history_noise: 0.6}
+      crbm_hidden50_epochs1000_noise0p8: {crbm.hidden: 50, crbm.epochs: 1000, crbm.history_noise: 0.8}
+      crbm_hidden50_epochs300_noise0p5: {crbm.hidden: 50, crbm.epochs: 300, crbm.history_noise: 0.5}
+      crbm_hidden50_epochs1000_noise1p0: {crbm.hidden: 50, crbm.epochs: 1000, crbm.history_noise: 1.0}
+      crbm_hidden100_epochs1000_noise0p8: {crbm.hidden: 100, crbm.epochs: 1000, crbm.history_noise: 0.8}
+      crbm_hidden50_epochs2000_noise0p8: {crbm.hidden: 50, crbm.epochs: 2000, crbm.history_noise: 0.8}
+      crbm_hidden50_epochs1000_noise1p0_to_0p4: {crbm.hidden: 50, crbm.epochs: 1000, crbm.history_noise: 1.0,
+                                                 crbm.history_noise_final: 0.4}
+      crbm_hidden50_epochs2000_noise1p0: {crbm.hidden: 50, crbm.epochs: 2000, crbm.history_noise: 1.0}
+      crbm_hidden100_epochs2000_noise1p0: {crbm.hidden: 100, crbm.epochs: 2000, crbm.history_noise: 1.0}
     seeds: [0, 1, 2, 3, 4]
 
   # A sparsity target for the bottom RBM around study bottom_rbm's rbm_sparse0p1 (`snakemake

@@ -857,7 +857,12 @@ studies:
   # study gait_swing's frontier over ten seeds (`snakemake study_gait_swing_seeds`): std 0.5
   # with 10 units above; std 0.45 loses run -> walk on 3 seeds and the walk's highest channel on
   # 5; std 0.4 at noise 0.3 brings the run's lowest channel to 0.80 on 3 of 10 and loses
-  # run -> walk on 5 and the walk's highest channel on 7.
+  # run -> walk on 5 and the walk's highest channel on 7. Between noise 0.25 (bistable range
+  # 8/10) and 0.3 (the walk's highest channel 7/10), noise 0.275 holds the walk's swing 10/10
+  # (0.82-0.92 / 1.18-1.24) and every claim on 9/10 or more: seed 5 has no bistable level and
+  # seed 6 never completes run -> walk; the run's lowest channel stays 0.59-0.76. Noise 0.3
+  # falling to 0.2 damps the walk (4/10); a CRBM weight decay of 0.001 at noise 0.3 keeps the
+  # bistable range 10/10 and the walk's highest channel at 7/10.
   gait_swing_seeds:
     experiments: [walk_run]
     variants:
@@ -865,4 +870,9 @@ studies:
       std0p45_units10: {rbm.visible_std: 0.45, rbm.balance_clips: true, crbm.hidden: 10}
       std0p4_units10_noise0p3: {rbm.visible_std: 0.4, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3}
       std0p5_units10_noise0p3: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3}
+      std0p5_units10_noise0p275: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.275}
+      std0p5_units10_noise0p3_to_0p2: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3,
+                                       crbm.history_noise_final: 0.2}
+      std0p5_units10_noise0p3_decay0p001: {rbm.visible_std: 0.5, rbm.balance_clips: true, crbm.hidden: 10, crbm.history_noise: 0.3,
+                                           crbm.weight_decay: 0.001}
     seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

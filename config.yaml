@@ -861,8 +861,9 @@ studies:
   # 8/10) and 0.3 (the walk's highest channel 7/10), noise 0.275 holds the walk's swing 10/10
   # (0.82-0.92 / 1.18-1.24) and every claim on 9/10 or more: seed 5 has no bistable level and
   # seed 6 never completes run -> walk; the run's lowest channel stays 0.59-0.76. Noise 0.3
-  # falling to 0.2 damps the walk (4/10); a CRBM weight decay of 0.001 at noise 0.3 keeps the
-  # bistable range 10/10 and the walk's highest channel at 7/10.
+  # falling to 0.2 damps the walk (4/10) and loses the bistable range on 2; a CRBM weight decay
+  # of 0.001 at noise 0.3 holds the bistable range 10/10, run -> walk 9/10 and the walk's
+  # highest channel 7/10.
   gait_swing_seeds:
     experiments: [walk_run]
     variants:

@@ -145,11 +145,16 @@ class Check:
     def study_costs(self, where, marker, rows, header):
         summary = self.csv(f"results/studies/{marker['study']}/summary.csv")
         summary = summary[(summary["experiment"] == marker["experiment"]) & summary["pass_rate"].isna()]
+        # each column against its own metric's mean and std: the numbers of all the costs together
+        # can hold a tampered value by chance (a tiny run's CPU seconds vary)
+        metric_of = {label: metric for metric, label in docs.COST_COLUMNS.items()}
         for variant, *cells in rows:
-            mine = summary[summary["variant"] == unquote(variant)]
-            allowed = {format_number(v) for v in pd.concat([mine["mean"], mine["std"]])}
-            for cell in cells:
-                self.cell(f"{where}, {variant}", cell, allowed)
+            mine = summary[summary["variant"] == unquote(variant)].set_index("metric")
+            for label, cell in zip(header[1:], cells):
+                metric = metric_of[label]
+                allowed = ({format_number(mine.loc[metric, stat]) for stat in ("mean", "std")}
+                           if metric in mine.index else set())
+                self.cell(f"{where}, {variant}, {label}", cell, allowed)
 
     def study_best(self, where, marker, rows, header):
         best = self.csv(f"results/studies/{marker['study']}/best.csv")

@@ -288,9 +288,9 @@ class _Renderer:
             cost_rows = []
             for variant in present:
                 mine = costs[costs["variant"] == variant].set_index("metric")
-                cost_rows.append([f"`{variant}`", *(self._mean_std(mine, metric) for metric in _COST_COLUMNS)])
+                cost_rows.append([f"`{variant}`", *(self._mean_std(mine, metric) for metric in COST_COLUMNS)])
             lines += [_marker("study-costs", study=study, experiment=experiment),
-                      *_markdown_table(["variant", *_COST_COLUMNS.values()], cost_rows), ""]
+                      *_markdown_table(["variant", *COST_COLUMNS.values()], cost_rows), ""]
             claims = rows[rows["pass_rate"].notna()]
             targets = self._targets(study, experiment)
             for group in _groups(claims):
@@ -403,9 +403,9 @@ class _Renderer:
 
 
 # The summary rows of a study's costs (tdbn.experiments.studies.COST_METRICS) shown per variant
-_COST_COLUMNS = {"claims_pass_rate": "share of claims met", "parameters": "parameters",
-                 "training_cpu_s": "training CPU s",
-                 "generation_frames_per_cpu_s": "generated frames per CPU s"}
+COST_COLUMNS = {"claims_pass_rate": "share of claims met", "parameters": "parameters",
+                "training_cpu_s": "training CPU s",
+                "generation_frames_per_cpu_s": "generated frames per CPU s"}
 
 # The bench JSON's keys that say where and when it was measured (tdbn.cli.bench.provenance)
 BENCH_PROVENANCE = {"measured_utc": "when (UTC)", "host": "host", "cpu": "CPU", "cpu_count": "CPUs",
